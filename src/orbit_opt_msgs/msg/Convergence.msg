@@ -1,0 +1,11 @@
+builtin_interfaces/Time stamp
+string run_id
+uint32 generation
+uint64 evaluations
+float64 best_j_mod
+float64 median_j_mod
+string[] parameter_names
+float64[] best_parameters
+float64 elapsed_s
+float64 evaluations_per_s
+uint32 live_evaluators

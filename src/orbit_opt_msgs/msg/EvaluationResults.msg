@@ -1,0 +1,11 @@
+# Evaluator -> manager. status per individual: see orbit_opt.propagate.Status.
+string run_id
+uint32 generation
+uint32 batch_id
+string evaluator
+uint32[] indices
+float64[] j_mod
+uint32 n_residuals
+float64[] residuals
+int32[] status
+float64 compute_s

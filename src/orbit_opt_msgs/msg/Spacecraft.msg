@@ -1,0 +1,3 @@
+float64 max_thrust_n
+float64 initial_mass_kg
+float64 exhaust_velocity_m_s

@@ -1,0 +1,14 @@
+# One problem definition flows through the whole pipeline.
+string name
+string description
+ClassicalElements initial_orbit
+ClassicalElements final_orbit
+# Which final MEE x1..x6 are constrained (psi, paper 000 eq. 29); x6 is free in paper 000.
+bool[6] constrained_final
+Spacecraft spacecraft
+float64 mu_km3_s2
+float64 du_km
+ParameterBounds bounds
+string cost_variant        # "eq31" | "eq31_lambda7_x100" | "plain_hf"
+DESettings de
+RefinementSettings refinement

@@ -1,0 +1,1 @@
+"""rclpy glue over the orbit_opt core: message conversion and nodes."""
