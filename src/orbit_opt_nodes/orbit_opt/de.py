@@ -1,0 +1,164 @@
+"""DE/best/1/exp as paper 000 section 4.2 describes it, as a generation iterator.
+
+- Initial population uniform in the bounds (eq. 26).
+- Mutation psi(i) = chi(best) + F (chi(q) - chi(r)), q != r != i, for every i except the
+  current best, which is carried over unmutated (and not re-evaluated).
+- Exponential crossover (Storn & Price 1997): from a random start, copy consecutive
+  components of the mutant while rand < CR, at least one and at most n.
+- Out-of-bounds components are clipped to the bound (the paper; pygmo resamples instead).
+- Selection: the trial replaces its target when J_trial <= J_target (ties move, so the
+  population can drift across the all-coast plateau, where J_mod is constant).
+- Stops at J_mod < tolerance, at max generations, or after `stagnation_window`
+  generations without improvement of the best.
+
+All random numbers come from one seeded generator in the solver, so a run is the same however
+the batch function spreads its rows over processes or nodes.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Iterator
+
+import numpy as np
+
+BatchFn = Callable[[np.ndarray], np.ndarray]   # rows (m, n) -> J_mod (m,)
+
+
+@dataclass
+class Generation:
+    index: int              # 0 = initial population
+    population: np.ndarray  # (N, n)
+    costs: np.ndarray       # (N,)
+    best_index: int
+    evaluations: int        # cumulative
+    stop_reason: str = ""   # "", "tolerance", "max_generations", "stagnation"
+
+    @property
+    def best(self) -> np.ndarray:
+        return self.population[self.best_index]
+
+    @property
+    def best_cost(self) -> float:
+        return float(self.costs[self.best_index])
+
+    @property
+    def median_cost(self) -> float:
+        return float(np.median(self.costs))
+
+
+class DifferentialEvolution:
+    """DE/best/1/exp over a box; `ask`/`tell` for distributed use, `run`/iteration for local."""
+
+    def __init__(self, lower, upper, *, population: int = 100, f: float = 0.8, cr: float = 0.7,
+                 max_generations: int = 3000, tolerance: float = 1e-3,
+                 stagnation_window: int = 300, seed: int = 1, initial_population=None):
+        self.lower = np.asarray(lower, float)
+        self.upper = np.asarray(upper, float)
+        if self.lower.shape != self.upper.shape or not np.all(self.lower < self.upper):
+            raise ValueError("DE bounds: every lower must be < upper")
+        if population < 4:
+            raise ValueError("DE population must be >= 4")
+        self.n = len(self.lower)
+        self.N = int(population)
+        self.F = float(f)
+        self.CR = float(cr)
+        self.max_generations = int(max_generations)
+        self.tolerance = float(tolerance)
+        self.stagnation_window = int(stagnation_window)
+        self.rng = np.random.default_rng(seed)
+        if initial_population is not None:
+            pop = np.clip(np.asarray(initial_population, float), self.lower, self.upper)
+            if pop.shape != (self.N, self.n):
+                raise ValueError(f"initial population must be {(self.N, self.n)}")
+        else:
+            pop = self.lower + self.rng.random((self.N, self.n)) * (self.upper - self.lower)
+        self.population = pop
+        self.costs: np.ndarray | None = None
+        self.generation = 0
+        self.evaluations = 0
+        self._best_history: list[float] = []
+        self._pending: tuple[np.ndarray, np.ndarray] | None = None
+
+    # ---- ask / tell ---------------------------------------------------------------------------
+    def ask(self) -> tuple[np.ndarray, np.ndarray]:
+        """(indices, rows) to evaluate next: the initial population, then each trial population."""
+        if self.costs is None:
+            idx = np.arange(self.N)
+            self._pending = (idx, self.population.copy())
+            return self._pending
+        best = int(np.argmin(self.costs))
+        idx = np.array([i for i in range(self.N) if i != best])
+        trials = np.empty((len(idx), self.n))
+        for row, i in enumerate(idx):
+            q, r = self._two_others(i)
+            mutant = self.population[best] + self.F * (self.population[q] - self.population[r])
+            trials[row] = self._crossover(self.population[i], mutant)
+        trials = np.clip(trials, self.lower, self.upper)
+        self._pending = (idx, trials)
+        return self._pending
+
+    def tell(self, costs) -> Generation:
+        idx, rows = self._pending
+        costs = np.asarray(costs, float)
+        if costs.shape != (len(idx),):
+            raise ValueError("tell: one cost per asked row")
+        costs = np.where(np.isfinite(costs), costs, np.inf)
+        self.evaluations += len(idx)
+        if self.costs is None:
+            self.costs = costs.copy()
+        else:
+            better = costs <= self.costs[idx]
+            self.population[idx[better]] = rows[better]
+            self.costs[idx[better]] = costs[better]
+            self.generation += 1
+        self._pending = None
+        best = int(np.argmin(self.costs))
+        self._best_history.append(float(self.costs[best]))
+        return Generation(self.generation, self.population, self.costs, best, self.evaluations,
+                          self._stop_reason())
+
+    def _stop_reason(self) -> str:
+        best = self._best_history[-1]
+        if best < self.tolerance:
+            return "tolerance"
+        if self.generation >= self.max_generations:
+            return "max_generations"
+        w = self.stagnation_window
+        if len(self._best_history) > w and not best < self._best_history[-1 - w]:
+            return "stagnation"
+        return ""
+
+    # ---- operators ----------------------------------------------------------------------------
+    def _two_others(self, i: int) -> tuple[int, int]:
+        while True:
+            q, r = self.rng.integers(0, self.N, size=2)
+            if q != r and q != i and r != i:
+                return int(q), int(r)
+
+    def _crossover(self, target: np.ndarray, mutant: np.ndarray) -> np.ndarray:
+        trial = target.copy()
+        k = int(self.rng.integers(0, self.n))
+        L = 0
+        while True:
+            trial[(k + L) % self.n] = mutant[(k + L) % self.n]
+            L += 1
+            if L >= self.n or not self.rng.random() < self.CR:
+                break
+        return trial
+
+    # ---- local driver ---------------------------------------------------------------------------
+    def iterate(self, batch: BatchFn) -> Iterator[Generation]:
+        """Yield every generation (0 = initial population) until a stop rule fires."""
+        while True:
+            _, rows = self.ask()
+            gen = self.tell(batch(rows))
+            yield gen
+            if gen.stop_reason:
+                return
+
+    def run(self, batch: BatchFn) -> Generation:
+        gen = None
+        for gen in self.iterate(batch):
+            pass
+        return gen

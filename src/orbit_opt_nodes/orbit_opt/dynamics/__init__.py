@@ -1,0 +1,1 @@
+"""Symbolic dynamical systems (heyoka expressions), built once and compiled on demand."""

@@ -1,0 +1,292 @@
+"""The transfer problem definition: one plain-data type for the whole pipeline.
+
+Problems are dicts/JSON/YAML on disk and on the wire, validated on load: every error names
+the offending field.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import MISSING, asdict, dataclass, field, fields
+
+from .units import MU_EARTH_KM3_S2, R_EARTH_KM, CanonicalUnits
+
+PARAMETER_NAMES = ["lambda1_0", "lambda2_0", "lambda3_0", "lambda4_0", "lambda5_0",
+                   "lambda7_0", "x6_0_rad", "tf_s"]
+COST_VARIANTS = ("eq31", "eq31_lambda7_x100", "plain_hf")
+STRATEGIES = ("best1exp",)
+MAX_POPULATION = 2000
+MAX_GENERATIONS = 1_000_000
+
+
+class ProblemError(ValueError):
+    """Invalid problem definition; the message names the field."""
+
+
+@dataclass
+class Orbit:
+    a_km: float
+    e: float
+    i_deg: float
+    raan_deg: float
+    argp_deg: float = 0.0
+    true_anomaly_deg: float = 0.0
+    true_anomaly_free: bool = True
+
+
+@dataclass
+class Spacecraft:
+    max_thrust_n: float
+    initial_mass_kg: float
+    exhaust_velocity_m_s: float
+
+
+@dataclass
+class DESettings:
+    population: int = 100          # paper 000 Table 1
+    f: float = 0.8
+    cr: float = 0.7
+    strategy: str = "best1exp"
+    max_generations: int = 3000
+    j_mod_tolerance: float = 1e-3
+    stagnation_window: int = 300
+    seed: int = 1
+    integration_tolerance: float = 1e-10
+
+
+@dataclass
+class RefinementSettings:
+    enabled: bool = True
+    nelder_mead_max_iterations: int = 2000
+    shooting_tolerance: float = 1e-10
+    integration_tolerance: float = 1e-13
+
+
+@dataclass
+class Problem:
+    name: str
+    initial_orbit: Orbit
+    final_orbit: Orbit
+    spacecraft: Spacecraft
+    bounds: dict                    # name -> [lower, upper], names = PARAMETER_NAMES
+    description: str = ""
+    constrained_final: list = field(default_factory=lambda: [True] * 5 + [False])
+    mu_km3_s2: float = MU_EARTH_KM3_S2
+    du_km: float = R_EARTH_KM
+    cost_variant: str = "eq31"
+    # Evaluate J_mod on the costate scaled to unit norm: closes eq. (31)'s costate-scale
+    # loophole (ihm-notes); psi and H_f/std are scale-free, only lambda6_f changes.
+    unit_costate: bool = True
+    de: DESettings = field(default_factory=DESettings)
+    refinement: RefinementSettings = field(default_factory=RefinementSettings)
+
+    # ---- derived quantities --------------------------------------------------------------
+    @property
+    def units(self) -> CanonicalUnits:
+        return CanonicalUnits(self.mu_km3_s2, self.du_km)
+
+    @property
+    def u_max(self) -> float:
+        """T_max/m0 in DU/TU^2."""
+        sc = self.spacecraft
+        return self.units.accel_m_s2_to_canonical(sc.max_thrust_n / sc.initial_mass_kg)
+
+    @property
+    def c(self) -> float:
+        """Effective exhaust velocity in DU/TU."""
+        return self.units.speed_m_s_to_canonical(self.spacecraft.exhaust_velocity_m_s)
+
+    @property
+    def lower(self) -> list:
+        return [float(self.bounds[n][0]) for n in PARAMETER_NAMES]
+
+    @property
+    def upper(self) -> list:
+        return [float(self.bounds[n][1]) for n in PARAMETER_NAMES]
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    def copy(self) -> "Problem":
+        return copy.deepcopy(self)
+
+    def with_overrides(self, overrides: list[str]) -> "Problem":
+        """Apply "section.key=value" strings (e.g. de.seed=7, bounds.tf_s=20000,40000)."""
+        d = self.to_dict()
+        for item in overrides:
+            if "=" not in item:
+                raise ProblemError(f"override {item!r}: expected key=value")
+            key, value = item.split("=", 1)
+            path = key.strip().split(".")
+            node = d
+            for part in path[:-1]:
+                if not isinstance(node, dict) or part not in node:
+                    raise ProblemError(f"override {key!r}: unknown field {part!r}")
+                node = node[part]
+            last = path[-1]
+            if not isinstance(node, dict) or last not in node:
+                raise ProblemError(f"override {key!r}: unknown field {last!r}")
+            old = node[last]
+            node[last] = _parse_like(old, value.strip(), key)
+        return problem_from_dict(d)
+
+
+def _parse_like(old, text: str, key: str):
+    try:
+        if isinstance(old, bool):
+            if text.lower() in ("1", "true", "yes"):
+                return True
+            if text.lower() in ("0", "false", "no"):
+                return False
+            raise ValueError(text)
+        if isinstance(old, int):
+            return int(text)
+        if isinstance(old, float):
+            return float(text)
+        if isinstance(old, list):
+            parts = [p for p in text.strip("[]").split(",") if p.strip()]
+            if old and isinstance(old[0], bool):
+                return [p.strip().lower() in ("1", "true", "yes") for p in parts]
+            return [float(p) for p in parts]
+        return text
+    except ValueError:
+        raise ProblemError(f"override {key!r}: cannot parse {text!r} as {type(old).__name__}")
+
+
+def _build(cls, data, where: str):
+    if not isinstance(data, dict):
+        raise ProblemError(f"{where}: expected a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ProblemError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    kwargs = {}
+    for name, f in known.items():
+        if name not in data:
+            continue
+        v = data[name]
+        sub = {"initial_orbit": Orbit, "final_orbit": Orbit, "spacecraft": Spacecraft,
+               "de": DESettings, "refinement": RefinementSettings}.get(name) if cls is Problem else None
+        kwargs[name] = _build(sub, v, f"{where}.{name}" if where else name) if sub else v
+    missing = [f.name for f in fields(cls) if f.name not in kwargs
+               and f.default is MISSING and f.default_factory is MISSING]
+    if missing:
+        raise ProblemError(f"{where or 'problem'}: missing field(s) {', '.join(missing)}")
+    return cls(**kwargs)
+
+
+def problem_from_dict(data: dict) -> Problem:
+    p = _build(Problem, data, "")
+    validate(p)
+    return p
+
+
+def problem_from_json(text: str) -> Problem:
+    try:
+        return problem_from_dict(json.loads(text))
+    except json.JSONDecodeError as exc:
+        raise ProblemError(f"problem: invalid JSON ({exc})")
+
+
+def load_problem_file(path: str) -> Problem:
+    with open(path) as fh:
+        text = fh.read()
+    if path.endswith((".yaml", ".yml")):
+        import yaml
+        return problem_from_dict(yaml.safe_load(text))
+    return problem_from_json(text)
+
+
+def _num(value, field_name: str, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProblemError(f"{field_name}: expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ProblemError(f"{field_name}: must be finite, got {v}")
+    if positive and v <= 0:
+        raise ProblemError(f"{field_name}: must be > 0, got {v}")
+    if nonneg and v < 0:
+        raise ProblemError(f"{field_name}: must be >= 0, got {v}")
+    return v
+
+
+def _validate_orbit(o: Orbit, where: str, du_km: float) -> None:
+    a = _num(o.a_km, f"{where}.a_km", positive=True)
+    e = _num(o.e, f"{where}.e", nonneg=True)
+    if e >= 1.0:
+        raise ProblemError(f"{where}.e: closed orbits only (0 <= e < 1), got {e}")
+    i = _num(o.i_deg, f"{where}.i_deg")
+    if not 0.0 <= i < 180.0:
+        raise ProblemError(f"{where}.i_deg: must be in [0, 180) for MEE, got {i}")
+    for name in ("raan_deg", "argp_deg", "true_anomaly_deg"):
+        _num(getattr(o, name), f"{where}.{name}")
+    if a * (1.0 - e) <= 0.0:
+        raise ProblemError(f"{where}: perigee radius must be positive")
+
+
+def validate(p: Problem) -> None:
+    """Raise ProblemError naming the field on any unphysical or malformed entry."""
+    if not isinstance(p.name, str) or not p.name.strip():
+        raise ProblemError("name: must be a non-empty string")
+    if not all(ch.isalnum() or ch in "-_." for ch in p.name):
+        raise ProblemError(f"name: only letters, digits and - _ . allowed, got {p.name!r}")
+    _num(p.mu_km3_s2, "mu_km3_s2", positive=True)
+    _num(p.du_km, "du_km", positive=True)
+    _validate_orbit(p.initial_orbit, "initial_orbit", p.du_km)
+    _validate_orbit(p.final_orbit, "final_orbit", p.du_km)
+    sc = p.spacecraft
+    _num(sc.max_thrust_n, "spacecraft.max_thrust_n", positive=True)
+    _num(sc.initial_mass_kg, "spacecraft.initial_mass_kg", positive=True)
+    _num(sc.exhaust_velocity_m_s, "spacecraft.exhaust_velocity_m_s", positive=True)
+    cf = p.constrained_final
+    if not (isinstance(cf, list) and len(cf) == 6 and all(isinstance(b, bool) for b in cf)):
+        raise ProblemError("constrained_final: expected 6 booleans (x1..x6)")
+    if not isinstance(p.bounds, dict):
+        raise ProblemError("bounds: expected a mapping name -> [lower, upper]")
+    unknown = sorted(set(p.bounds) - set(PARAMETER_NAMES))
+    if unknown:
+        raise ProblemError(f"bounds: unknown parameter(s) {', '.join(unknown)}; "
+                           f"expected {', '.join(PARAMETER_NAMES)}")
+    missing = [n for n in PARAMETER_NAMES if n not in p.bounds]
+    if missing:
+        raise ProblemError(f"bounds: missing parameter(s) {', '.join(missing)}")
+    for n in PARAMETER_NAMES:
+        b = p.bounds[n]
+        if not (isinstance(b, (list, tuple)) and len(b) == 2):
+            raise ProblemError(f"bounds.{n}: expected [lower, upper]")
+        lo = _num(b[0], f"bounds.{n}[0]")
+        hi = _num(b[1], f"bounds.{n}[1]")
+        if not lo < hi:
+            raise ProblemError(f"bounds.{n}: lower {lo} must be < upper {hi}")
+    if p.bounds["tf_s"][0] <= 0:
+        raise ProblemError("bounds.tf_s: time of flight must be positive")
+    if p.cost_variant not in COST_VARIANTS:
+        raise ProblemError(f"cost_variant: unknown {p.cost_variant!r}; "
+                           f"expected one of {', '.join(COST_VARIANTS)}")
+    de = p.de
+    if de.strategy not in STRATEGIES:
+        raise ProblemError(f"de.strategy: unknown {de.strategy!r}; expected one of {STRATEGIES}")
+    if not (isinstance(de.population, int) and 5 <= de.population <= MAX_POPULATION):
+        raise ProblemError(f"de.population: must be an integer in [5, {MAX_POPULATION}], "
+                           f"got {de.population}")
+    if not 0.0 < _num(de.f, "de.f") <= 2.0:
+        raise ProblemError(f"de.f: must be in (0, 2], got {de.f}")
+    if not 0.0 <= _num(de.cr, "de.cr") <= 1.0:
+        raise ProblemError(f"de.cr: must be in [0, 1], got {de.cr}")
+    if not (isinstance(de.max_generations, int) and 1 <= de.max_generations <= MAX_GENERATIONS):
+        raise ProblemError(f"de.max_generations: must be in [1, {MAX_GENERATIONS}]")
+    _num(de.j_mod_tolerance, "de.j_mod_tolerance", nonneg=True)
+    if not (isinstance(de.stagnation_window, int) and de.stagnation_window >= 1):
+        raise ProblemError("de.stagnation_window: must be a positive integer")
+    if not isinstance(de.seed, int) or isinstance(de.seed, bool) or de.seed < 0:
+        raise ProblemError("de.seed: must be a non-negative integer")
+    for where, tol in (("de.integration_tolerance", de.integration_tolerance),
+                       ("refinement.integration_tolerance", p.refinement.integration_tolerance)):
+        t = _num(tol, where, positive=True)
+        if not 1e-16 <= t <= 1e-4:
+            raise ProblemError(f"{where}: must be in [1e-16, 1e-4], got {t}")
+    _num(p.refinement.shooting_tolerance, "refinement.shooting_tolerance", positive=True)

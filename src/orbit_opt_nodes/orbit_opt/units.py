@@ -1,0 +1,36 @@
+"""Canonical units: 1 DU = body radius, mu = 1 DU^3/TU^2 (paper 000 section 5)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+MU_EARTH_KM3_S2 = 398600.4415
+R_EARTH_KM = 6378.136
+G0_M_S2 = 9.80665
+
+
+@dataclass(frozen=True)
+class CanonicalUnits:
+    mu_km3_s2: float = MU_EARTH_KM3_S2
+    du_km: float = R_EARTH_KM
+
+    @property
+    def tu_s(self) -> float:
+        """Time unit [s] such that mu = 1 DU^3/TU^2 (806.81 s for the Earth)."""
+        return math.sqrt(self.du_km ** 3 / self.mu_km3_s2)
+
+    @property
+    def vu_km_s(self) -> float:
+        return self.du_km / self.tu_s
+
+    def accel_m_s2_to_canonical(self, a_m_s2: float) -> float:
+        return a_m_s2 / 1000.0 * self.tu_s ** 2 / self.du_km
+
+    def speed_m_s_to_canonical(self, v_m_s: float) -> float:
+        return v_m_s / 1000.0 * self.tu_s / self.du_km
+
+    def time_s_to_canonical(self, t_s: float) -> float:
+        return t_s / self.tu_s
+
+    def time_canonical_to_s(self, t_tu: float) -> float:
+        return t_tu * self.tu_s
