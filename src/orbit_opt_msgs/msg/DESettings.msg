@@ -9,3 +9,5 @@ float64 j_mod_tolerance
 uint32 stagnation_window   # generations without improvement before stopping
 int64 seed
 float64 integration_tolerance
+bool self_adaptive         # jDE adaptation of F and CR per individual (off = paper's fixed F, CR)
+uint32 restarts            # independent DE runs (seed, seed+1, ...) whose polished bests form the archive

@@ -10,5 +10,7 @@ float64 mu_km3_s2
 float64 du_km
 ParameterBounds bounds
 string cost_variant        # "eq31" | "eq31_lambda7_x100" | "plain_hf"
+# J_mod on the unit-norm initial costate (closes eq. 31's costate-scale loophole)
+bool unit_costate
 DESettings de
 RefinementSettings refinement

@@ -11,6 +11,11 @@
 - Stops at J_mod < tolerance, at max generations, or after `stagnation_window`
   generations without improvement of the best.
 
+Option `self_adaptive=True` (jDE, Brest et al. 2006, as pygmo's sade variant_adptv=1): each
+individual carries its own F and CR, regenerated with probability 0.1 before its trial
+(F in [0.1, 1], CR in [0, 1]) and kept when the trial survives. The paper's fixed F, CR is
+the default.
+
 All random numbers come from one seeded generator in the solver, so a run is the same however
 the batch function spreads its rows over processes or nodes.
 """
@@ -52,7 +57,8 @@ class DifferentialEvolution:
 
     def __init__(self, lower, upper, *, population: int = 100, f: float = 0.8, cr: float = 0.7,
                  max_generations: int = 3000, tolerance: float = 1e-3,
-                 stagnation_window: int = 300, seed: int = 1, initial_population=None):
+                 stagnation_window: int = 300, seed: int = 1, initial_population=None,
+                 self_adaptive: bool = False):
         self.lower = np.asarray(lower, float)
         self.upper = np.asarray(upper, float)
         if self.lower.shape != self.upper.shape or not np.all(self.lower < self.upper):
@@ -74,6 +80,10 @@ class DifferentialEvolution:
         else:
             pop = self.lower + self.rng.random((self.N, self.n)) * (self.upper - self.lower)
         self.population = pop
+        self.self_adaptive = bool(self_adaptive)
+        self.F_i = np.full(self.N, self.F)
+        self.CR_i = np.full(self.N, self.CR)
+        self._trial_F = self._trial_CR = None
         self.costs: np.ndarray | None = None
         self.generation = 0
         self.evaluations = 0
@@ -90,10 +100,18 @@ class DifferentialEvolution:
         best = int(np.argmin(self.costs))
         idx = np.array([i for i in range(self.N) if i != best])
         trials = np.empty((len(idx), self.n))
+        tF = self.F_i[idx].copy()
+        tCR = self.CR_i[idx].copy()
         for row, i in enumerate(idx):
+            if self.self_adaptive:
+                if self.rng.random() < 0.1:
+                    tF[row] = 0.1 + 0.9 * self.rng.random()
+                if self.rng.random() < 0.1:
+                    tCR[row] = self.rng.random()
             q, r = self._two_others(i)
-            mutant = self.population[best] + self.F * (self.population[q] - self.population[r])
-            trials[row] = self._crossover(self.population[i], mutant)
+            mutant = self.population[best] + tF[row] * (self.population[q] - self.population[r])
+            trials[row] = self._crossover(self.population[i], mutant, tCR[row])
+        self._trial_F, self._trial_CR = tF, tCR
         trials = np.clip(trials, self.lower, self.upper)
         self._pending = (idx, trials)
         return self._pending
@@ -111,6 +129,8 @@ class DifferentialEvolution:
             better = costs <= self.costs[idx]
             self.population[idx[better]] = rows[better]
             self.costs[idx[better]] = costs[better]
+            self.F_i[idx[better]] = self._trial_F[better]
+            self.CR_i[idx[better]] = self._trial_CR[better]
             self.generation += 1
         self._pending = None
         best = int(np.argmin(self.costs))
@@ -136,14 +156,14 @@ class DifferentialEvolution:
             if q != r and q != i and r != i:
                 return int(q), int(r)
 
-    def _crossover(self, target: np.ndarray, mutant: np.ndarray) -> np.ndarray:
+    def _crossover(self, target: np.ndarray, mutant: np.ndarray, cr: float) -> np.ndarray:
         trial = target.copy()
         k = int(self.rng.integers(0, self.n))
         L = 0
         while True:
             trial[(k + L) % self.n] = mutant[(k + L) % self.n]
             L += 1
-            if L >= self.n or not self.rng.random() < self.CR:
+            if L >= self.n or not self.rng.random() < cr:
                 break
         return trial
 

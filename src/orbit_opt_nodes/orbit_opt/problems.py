@@ -53,6 +53,8 @@ class DESettings:
     stagnation_window: int = 300
     seed: int = 1
     integration_tolerance: float = 1e-10
+    self_adaptive: bool = False
+    restarts: int = 1
 
 
 @dataclass
@@ -282,6 +284,10 @@ def validate(p: Problem) -> None:
     _num(de.j_mod_tolerance, "de.j_mod_tolerance", nonneg=True)
     if not (isinstance(de.stagnation_window, int) and de.stagnation_window >= 1):
         raise ProblemError("de.stagnation_window: must be a positive integer")
+    if not (isinstance(de.restarts, int) and 1 <= de.restarts <= 1000):
+        raise ProblemError("de.restarts: must be an integer in [1, 1000]")
+    if not isinstance(de.self_adaptive, bool):
+        raise ProblemError("de.self_adaptive: must be a boolean")
     if not isinstance(de.seed, int) or isinstance(de.seed, bool) or de.seed < 0:
         raise ProblemError("de.seed: must be a non-negative integer")
     for where, tol in (("de.integration_tolerance", de.integration_tolerance),

@@ -1,0 +1,101 @@
+"""Local refinement of a DE best (paper 000 section 4.2, then a shooting polish).
+
+1. Nelder-Mead on J_mod (the paper's fminsearch), in bound-normalised coordinates.
+2. Shooting: scipy least_squares on the TPBVP conditions (psi = 0, lambda6_f = 0, H_f = 0)
+   plus the costate normalisation |[lambda1..5, lambda7]_0| = 1, which removes the scale
+   freedom of the costates and makes the system square (8 equations, 8 unknowns).
+Both stages run at the refinement integration tolerance.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares, minimize
+
+from .cost import J_PENALTY, Evaluation, TransferEvaluator
+from .problems import Problem
+from .propagate import Status
+
+
+@dataclass
+class RefineResult:
+    chi: np.ndarray
+    evaluation: Evaluation
+    stages: list = field(default_factory=list)   # (stage name, J_mod after, evaluations)
+
+    @property
+    def residual_norm(self) -> float:
+        return float(np.linalg.norm(self.evaluation.residuals))
+
+
+def normalise_costate(chi) -> np.ndarray:
+    chi = np.array(chi, float)
+    n = np.linalg.norm(chi[:6])
+    if n > 0:
+        chi[:6] /= n
+    return chi
+
+
+class Refiner:
+    def __init__(self, problem: Problem, tol: float | None = None):
+        self.problem = problem
+        self.ev = TransferEvaluator(problem, tol=tol or problem.refinement.integration_tolerance)
+        self.lo = np.array(problem.lower)
+        self.hi = np.array(problem.upper)
+        self.span = self.hi - self.lo
+
+    def _to_z(self, chi):
+        return (np.asarray(chi, float) - self.lo) / self.span
+
+    def _to_chi(self, z):
+        return self.lo + np.asarray(z, float) * self.span
+
+    def nelder_mead(self, chi0, max_iterations: int) -> tuple[np.ndarray, int]:
+        z0 = self._to_z(normalise_costate(chi0) if self.problem.unit_costate else chi0)
+        z0 = np.clip(z0, 0.0, 1.0)
+        n = len(z0)
+        # a small initial simplex: the DE best is already close (1e-4 of the width moves arcs)
+        simplex = [z0] + [z0 + 1e-3 * np.eye(n)[i] * (1 if z0[i] < 0.999 else -1)
+                          for i in range(n)]
+        res = minimize(lambda z: self.ev(self._to_chi(z)), z0, method="Nelder-Mead",
+                       bounds=[(0.0, 1.0)] * n,
+                       options=dict(maxiter=max_iterations, maxfev=2 * max_iterations,
+                                    initial_simplex=np.array(simplex), xatol=1e-13,
+                                    fatol=1e-15, adaptive=True))
+        return self._to_chi(res.x), int(res.nfev)
+
+    def shooting_residuals(self, chi) -> np.ndarray:
+        e = self.ev.evaluate(chi)
+        norm = np.linalg.norm(np.asarray(chi[:6], float)) - 1.0
+        if e.status not in (Status.OK, Status.LAMBDA7F_NONNEGATIVE):
+            return np.full(self.ev.n_residuals + 1, J_PENALTY)
+        return np.r_[e.residuals, norm]
+
+    def shoot(self, chi0, tol: float) -> tuple[np.ndarray, int]:
+        chi0 = normalise_costate(chi0)
+        z0 = np.clip(self._to_z(chi0), 0.0, 1.0)
+        res = least_squares(lambda z: self.shooting_residuals(self._to_chi(z)), z0,
+                            bounds=(0.0, 1.0), method="trf", xtol=1e-15, ftol=1e-15,
+                            gtol=1e-15, diff_step=1e-9, max_nfev=400)
+        return self._to_chi(res.x), int(res.nfev)
+
+    def refine(self, chi0, *, nelder_mead_iterations: int | None = None,
+               shooting_tolerance: float | None = None) -> RefineResult:
+        s = self.problem.refinement
+        it = s.nelder_mead_max_iterations if nelder_mead_iterations is None else nelder_mead_iterations
+        tol = s.shooting_tolerance if shooting_tolerance is None else shooting_tolerance
+        chi = np.asarray(chi0, float)
+        stages = [("start", self.ev(chi), 0)]
+        if it > 0:
+            cand, n = self.nelder_mead(chi, it)
+            j = self.ev(cand)
+            if j <= stages[-1][1]:
+                chi = cand
+            stages.append(("nelder_mead", min(j, stages[-1][1]), n))
+        cand, n = self.shoot(chi, tol)
+        j = self.ev(cand)
+        if j <= stages[-1][1]:
+            chi = cand
+        stages.append(("shooting", min(j, stages[-1][1]), n))
+        return RefineResult(chi, self.ev.evaluate(chi), stages)
