@@ -24,6 +24,9 @@ setup(
     entry_points={
         'console_scripts': [
             'problem_server = orbit_opt_nodes.problem_server:main',
+            'de_manager = orbit_opt_nodes.de_manager:main',
+            'evaluator = orbit_opt_nodes.evaluator:main',
+            'refiner = orbit_opt_nodes.refiner:main',
             'orbit-opt = orbit_opt_nodes.cli:main',
         ],
     },

@@ -84,3 +84,59 @@ def problem_from_msg(m: M.TransferProblem) -> P.Problem:
 
 def as_float_list(a) -> list:
     return [float(x) for x in np.asarray(a, float).ravel()]
+
+
+def stamp_now(node):
+    return node.get_clock().now().to_msg()
+
+
+def trajectory_to_msg(samples, run_id: str = "", problem: str = "", stamp=None) -> M.Trajectory:
+    t = M.Trajectory()
+    if stamp is not None:
+        t.stamp = stamp
+    t.run_id, t.problem = run_id, problem
+    t.t_s = as_float_list(samples.t_s)
+    t.state_dim = 7
+    t.states = as_float_list(samples.states)
+    t.position_km = as_float_list(samples.position_km)
+    t.switching_function = as_float_list(samples.switching_function)
+    t.alpha_rad = as_float_list(samples.alpha_rad)
+    t.beta_rad = as_float_list(samples.beta_rad)
+    t.throttle = as_float_list(samples.throttle)
+    t.arcs = [M.Arc(type=M.Arc.POWERED if p else M.Arc.COAST, t_start_s=float(a), t_end_s=float(b))
+              for p, a, b in samples.arcs]
+    return t
+
+
+def evaluation_to_result(e, chi, residual_names, *, run_id="", problem="", status=0, error="",
+                         trajectory=None, evaluations=0, generations=0, wall_time_s=0.0,
+                         stamp=None) -> M.TransferResult:
+    r = M.TransferResult()
+    if stamp is not None:
+        r.stamp = stamp
+    r.run_id, r.problem, r.status, r.error = run_id, problem, int(status), error
+    if e is not None:
+        r.tf_s, r.x7f, r.j_mod, r.h_f = float(e.tf_s), float(e.x7f), float(e.j_mod), float(e.h_f)
+        r.residual_names = list(residual_names)
+        r.residuals = as_float_list(e.residuals)
+        r.powered_arcs = int(e.powered_arcs)
+    if chi is not None:
+        r.parameter_names = list(P.PARAMETER_NAMES)
+        r.parameters = as_float_list(chi)
+    if trajectory is not None:
+        r.trajectory = trajectory
+    r.evaluations, r.generations, r.wall_time_s = int(evaluations), int(generations), float(wall_time_s)
+    return r
+
+
+def result_to_dict(r: M.TransferResult) -> dict:
+    """The CLI's --json view: keys as in the stored-solution files."""
+    names = {0: "success", 1: "not_converged", 2: "cancelled", 3: "failed", 4: "invalid_request"}
+    return {
+        "run_id": r.run_id, "problem": r.problem, "status": names.get(r.status, str(r.status)),
+        "error": r.error, "x7f": r.x7f, "tf_s": r.tf_s, "J_mod": r.j_mod, "H_f": r.h_f,
+        "powered_arcs": r.powered_arcs,
+        "residuals": dict(zip(r.residual_names, r.residuals)),
+        "parameters": dict(zip(r.parameter_names, r.parameters)),
+        "evaluations": r.evaluations, "generations": r.generations, "wall_time_s": r.wall_time_s,
+    }

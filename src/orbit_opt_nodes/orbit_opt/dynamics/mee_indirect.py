@@ -83,3 +83,54 @@ def system() -> MEEIndirectSystem:
     if _SYSTEM is None:
         _SYSTEM = build_system()
     return _SYSTEM
+
+
+@dataclass(frozen=True)
+class SmoothedSystem:
+    """The same system with the bang-bang throttle replaced by u = 1 / (1 + exp(-S / eps)).
+
+    This is the optimal throttle of the entropy-regularised problem (Bertrand & Epenoy 2002;
+    paper 001 eq. 30): H_reg = H + eps u_max [u ln u + (1 - u) ln(1 - u)], which is
+    conserved along the whole trajectory. Costate equations are -dH/dx at fixed u (the
+    regulariser does not depend on x), then u is substituted. par[2] holds eps.
+    """
+    rhs: list
+    hamiltonian_reg: object
+    switching_function: object
+    throttle: object
+
+
+def build_smoothed_system() -> SmoothedSystem:
+    s = system()
+    w = hy.make_vars("w_throttle")
+    eps = hy.par[PAR_THROTTLE]
+    u_max = hy.par[PAR_U_MAX]
+    x, lam = s.x, s.lam
+    c = hy.par[PAR_C]
+    B, drift = gauss_matrix(x)
+    btl = [sum(B[i][j] * lam[i] for i in range(6)) for j in range(3)]
+    norm_btl = hy.sqrt(btl[0] ** 2 + btl[1] ** 2 + btl[2] ** 2)
+    u = u_max * w
+    acc = [-(u / x[6]) * b / norm_btl for b in btl]
+    xdot = [drift[i] + sum(B[i][j] * acc[j] for j in range(3)) for i in range(6)]
+    xdot.append(-u / c)
+    H_w = sum(lam[i] * xdot[i] for i in range(7))
+    lamdot = [-hy.diff(H_w, xi) for xi in x]
+    S = norm_btl / x[6] + lam[6] / c
+    # tanh form of 1/(1 + exp(-S/eps)): saturates without overflow at small eps
+    u_star = 0.5 + 0.5 * hy.tanh(S / (2.0 * eps))
+    sub = {"w_throttle": u_star}
+    rhs = [hy.subs(e, sub) for e in xdot + lamdot]
+    # the regulariser is evaluated in numpy (smoothing.py) where 0 ln 0 is handled
+    H_reg = hy.subs(H_w, sub)
+    return SmoothedSystem(rhs=rhs, hamiltonian_reg=H_reg, switching_function=S, throttle=u_star)
+
+
+_SMOOTHED: SmoothedSystem | None = None
+
+
+def smoothed_system() -> SmoothedSystem:
+    global _SMOOTHED
+    if _SMOOTHED is None:
+        _SMOOTHED = build_smoothed_system()
+    return _SMOOTHED

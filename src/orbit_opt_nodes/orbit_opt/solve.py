@@ -1,0 +1,113 @@
+"""A solve campaign: DE restarts -> refinement of each run's best candidates -> archive.
+
+Evaluation goes through `batch` (rows -> J_mod), refinement through `refine`
+(chi -> RefineResult), so the same campaign runs in one process or over ROS nodes.
+Seeds: restart k uses seed + k, so a campaign is reproducible from the problem alone.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .archive import Archive
+from .cost import Evaluation, TransferEvaluator
+from .de import DifferentialEvolution, Generation
+from .problems import Problem
+from .refine import Refiner, RefineResult
+
+
+@dataclass
+class CampaignResult:
+    status: str                     # "converged" | "not_converged" | "cancelled"
+    chi: np.ndarray
+    evaluation: Evaluation
+    archive: Archive
+    evaluations: int
+    generations: int
+    wall_time_s: float
+    history: list = field(default_factory=list)   # (restart, generation, best J, median J)
+
+
+def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-3) -> list:
+    """Up to k best individuals, each at least min_dist (bound-normalised) from the others."""
+    span = np.ptp(gen.population, axis=0) + 1e-300
+    order = np.argsort(gen.costs)
+    picked = []
+    for i in order:
+        if not np.isfinite(gen.costs[i]):
+            break
+        x = gen.population[i]
+        if all(np.max(np.abs((x - gen.population[j]) / span)) > min_dist for j in picked):
+            picked.append(i)
+        if len(picked) >= k:
+            break
+    return [gen.population[i].copy() for i in picked]
+
+
+class Campaign:
+    def __init__(self, problem: Problem, batch: Callable | None = None,
+                 refine: Callable | None = None, *, candidates_per_run: int = 3,
+                 on_generation: Callable | None = None, should_stop: Callable | None = None,
+                 log: Callable | None = None):
+        self.problem = problem
+        if batch is None:
+            ev = TransferEvaluator(problem)
+            batch = lambda rows: ev.batch(rows)[0]   # noqa: E731
+        self.batch = batch
+        if refine is None and problem.refinement.enabled:
+            refiner = Refiner(problem)
+            refine = refiner.refine
+        self.refine = refine
+        self.final_ev = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance)
+        self.k = candidates_per_run
+        self.on_generation = on_generation or (lambda restart, gen: None)
+        self.should_stop = should_stop or (lambda: False)
+        self.log = log or (lambda msg: None)
+
+    def run(self) -> CampaignResult:
+        p = self.problem
+        d = p.de
+        t0 = time.time()
+        archive = Archive(tolerance=p.refinement.shooting_tolerance * 100)
+        evaluations = generations = 0
+        best_chi, best_e = None, None
+        history = []
+        cancelled = False
+        for restart in range(d.restarts):
+            de = DifferentialEvolution(p.lower, p.upper, population=d.population, f=d.f, cr=d.cr,
+                                       max_generations=d.max_generations,
+                                       tolerance=d.j_mod_tolerance,
+                                       stagnation_window=d.stagnation_window,
+                                       seed=d.seed + restart, self_adaptive=d.self_adaptive)
+            gen = None
+            for gen in de.iterate(self.batch):
+                history.append((restart, gen.index, gen.best_cost, gen.median_cost))
+                self.on_generation(restart, gen)
+                if self.should_stop():
+                    cancelled = True
+                    break
+            evaluations += de.evaluations
+            generations += de.generation
+            self.log(f"restart {restart}: DE stopped at generation {gen.index} "
+                     f"({gen.stop_reason or 'cancelled'}), best J_mod {gen.best_cost:.3e}")
+            for chi in distinct_candidates(gen, 1 if cancelled else self.k):
+                if self.refine is not None and not cancelled:
+                    r: RefineResult = self.refine(chi)
+                    chi = r.chi
+                e = self.final_ev.evaluate(chi)
+                if archive.add(chi, e, source=f"restart {restart}"):
+                    self.log(f"archive: x7f {e.x7f:.4f}, t_f {e.tf_s:.0f} s, "
+                             f"{e.powered_arcs} powered arcs, J_mod {e.j_mod:.2e}")
+                if best_e is None or e.j_mod < best_e.j_mod:
+                    best_chi, best_e = np.array(chi), e
+            if cancelled:
+                break
+        entry = archive.best()
+        if entry is not None:
+            best_chi, best_e = entry.chi, entry.evaluation
+        status = "cancelled" if cancelled else ("converged" if entry else "not_converged")
+        return CampaignResult(status, best_chi, best_e, archive, evaluations, generations,
+                              time.time() - t0, history)

@@ -1,0 +1,277 @@
+"""orbit-opt: the command line, working without ros2cli.
+
+  orbit-opt up [--evaluators N]        start the graph as child processes (Ctrl-C stops all)
+  orbit-opt request PROBLEM [--set k=v ...] [--json]
+  orbit-opt status [RUN_ID]            orbit-opt cancel RUN_ID      orbit-opt problems
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0] else __file__))
+NODES = ("problem_server", "de_manager", "refiner", "evaluator")
+
+
+def _node_cmd(exe: str, *ros_args: str) -> list:
+    path = os.path.join(HERE, exe)
+    base = [path] if os.path.exists(path) else [sys.executable, "-m", f"orbit_opt_nodes.{exe}"]
+    return base + (["--ros-args", *ros_args] if ros_args else [])
+
+
+# ---- up -------------------------------------------------------------------------------------
+def cmd_up(args) -> int:
+    specs = [("problem_server", _node_cmd("problem_server"))]
+    specs.append(("de_manager", _node_cmd("de_manager", "-p",
+                                          f"batch_timeout_s:={args.batch_timeout}")))
+    if not args.no_refiner:
+        specs.append(("refiner", _node_cmd("refiner")))
+    for k in range(1, args.evaluators + 1):
+        specs.append((f"evaluator_{k}", _node_cmd("evaluator", "-r", f"__node:=evaluator_{k}")))
+    procs = []
+    stopping = {"flag": False}
+
+    def reset_child_signals():
+        # bash starts background jobs with SIGINT ignored; children must not inherit that
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.setpgrp()
+
+    def on_signal(signum, frame):
+        stopping["flag"] = True
+
+    # installed explicitly: overrides an inherited SIG_IGN for SIGINT
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGHUP, on_signal)
+    log_dir = args.log_dir
+    if log_dir:
+        os.makedirs(log_dir, exist_ok=True)
+    for name, cmd in specs:
+        out = open(os.path.join(log_dir, f"{name}.log"), "w") if log_dir else None
+        procs.append((name, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                             preexec_fn=reset_child_signals)))
+    print(f"orbit-opt up: started {', '.join(n for n, _ in specs)} "
+          f"(pid {os.getpid()}); Ctrl-C or SIGTERM stops all", flush=True)
+    code = 0
+    while not stopping["flag"]:
+        for name, p in procs:
+            if p.poll() is not None and name in ("problem_server", "de_manager"):
+                print(f"orbit-opt up: {name} exited with {p.returncode}; stopping", flush=True)
+                stopping["flag"] = True
+                code = 1
+        time.sleep(0.2)
+    _stop_all(procs)
+    return code
+
+
+def _stop_all(procs, grace=5.0):
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 2.0)):
+        alive = [(n, p) for n, p in procs if p.poll() is None]
+        if not alive:
+            break
+        for _, p in alive:
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                pass
+        end = time.time() + wait
+        while time.time() < end and any(p.poll() is None for _, p in alive):
+            time.sleep(0.05)
+    for _, p in procs:
+        try:
+            p.wait(1)
+        except subprocess.TimeoutExpired:
+            pass
+    print("orbit-opt up: all nodes stopped", flush=True)
+
+
+# ---- clients ----------------------------------------------------------------------------------
+class _Client:
+    def __init__(self):
+        import rclpy
+        self.rclpy = rclpy
+        rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(f"orbit_opt_cli_{os.getpid()}")
+
+    def call(self, srv_type, name, request, timeout=30.0):
+        cli = self.node.create_client(srv_type, name)
+        if not cli.wait_for_service(timeout_sec=timeout):
+            raise SystemExit(f"orbit-opt: service {name} not available (is `orbit-opt up` running "
+                             f"in this ROS_DOMAIN_ID?)")
+        fut = cli.call_async(request)
+        self.rclpy.spin_until_future_complete(self.node, fut, timeout_sec=timeout)
+        if not fut.done():
+            raise SystemExit(f"orbit-opt: no reply from {name}")
+        return fut.result()
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def cmd_request(args) -> int:
+    from orbit_opt_msgs import msg as M
+    from orbit_opt_msgs import srv as S
+
+    from . import common, convert
+    c = _Client()
+    try:
+        last = {}
+        c.node.create_subscription(M.Convergence, f"{common.NS}/convergence",
+                                   lambda m: last.__setitem__(m.run_id, m), common.STREAM)
+        resp = c.call(S.RequestTransfer, f"{common.NS}/request_transfer",
+                      S.RequestTransfer.Request(problem_name=args.problem, overrides=args.set or []),
+                      timeout=args.service_timeout)
+        if not resp.accepted:
+            print(f"orbit-opt: request rejected: {resp.error}", file=sys.stderr)
+            if args.json:
+                print(json.dumps({"status": "invalid_request", "error": resp.error}))
+            return 2
+        run_id = resp.run_id
+        print(f"run {run_id}: {args.problem} queued", file=sys.stderr, flush=True)
+        if args.no_wait:
+            print(run_id)
+            return 0
+        t_end = time.time() + args.timeout if args.timeout else None
+        next_poll = 0.0
+        result = None
+        interrupted = {"flag": False}
+        signal.signal(signal.SIGINT, lambda *a: interrupted.__setitem__("flag", True))
+        while result is None:
+            c.rclpy.spin_once(c.node, timeout_sec=0.1)
+            conv = last.get(run_id)
+            if conv is not None and sys.stderr.isatty():
+                print(f"\r  gen {conv.generation:5d}  evals {conv.evaluations:8d}  best J_mod "
+                      f"{conv.best_j_mod:.3e}  median {conv.median_j_mod:.3e}  "
+                      f"{conv.evaluations_per_s:7.0f} eval/s  {conv.elapsed_s:6.0f} s",
+                      end="", file=sys.stderr, flush=True)
+            if interrupted["flag"]:
+                c.call(S.CancelRun, f"{common.NS}/cancel", S.CancelRun.Request(run_id=run_id))
+                interrupted["flag"] = False
+                print(f"\nrun {run_id}: cancel requested", file=sys.stderr)
+            if time.time() >= next_poll:
+                next_poll = time.time() + 1.0
+                g = c.call(S.GetResult, f"{common.NS}/get_result", S.GetResult.Request(run_id=run_id))
+                if g.found and g.runs and g.runs[0].state in ("done", "cancelled", "failed"):
+                    result = g.result
+                elif g.found and g.runs and not sys.stderr.isatty() and conv is not None \
+                        and conv.generation % 50 == 0:
+                    print(f"  gen {conv.generation} best J_mod {conv.best_j_mod:.3e} "
+                          f"[{g.runs[0].state}]", file=sys.stderr, flush=True)
+            if t_end and time.time() > t_end:
+                c.call(S.CancelRun, f"{common.NS}/cancel", S.CancelRun.Request(run_id=run_id))
+                print(f"\nrun {run_id}: timeout, cancelled", file=sys.stderr)
+                t_end = None
+        print("", file=sys.stderr)
+        d = convert.result_to_dict(result)
+        _print_result(d)
+        if args.json:
+            print(json.dumps(d, sort_keys=True))
+        return 0 if d["status"] in ("success", "not_converged") else 1
+    finally:
+        c.close()
+
+
+def _print_result(d: dict):
+    print(f"run {d['run_id']} ({d['problem']}): {d['status']}"
+          + (f" - {d['error']}" if d["error"] else ""), file=sys.stderr)
+    if d["parameters"]:
+        print(f"  t_f = {d['tf_s']:.1f} s   x7f = {d['x7f']:.5f}   J_mod = {d['J_mod']:.3e}   "
+              f"powered arcs = {d['powered_arcs']}   H_f = {d['H_f']:.2e}", file=sys.stderr)
+        print("  residuals: " + ", ".join(f"{k} {v:.2e}" for k, v in d["residuals"].items()),
+              file=sys.stderr)
+        print(f"  {d['evaluations']} evaluations, {d['generations']} generations, "
+              f"{d['wall_time_s']:.1f} s", file=sys.stderr)
+
+
+def cmd_status(args) -> int:
+    from orbit_opt_msgs import srv as S
+
+    from . import common
+    c = _Client()
+    try:
+        g = c.call(S.GetResult, f"{common.NS}/get_result", S.GetResult.Request(run_id=args.run_id or ""))
+        if not g.found:
+            print(f"orbit-opt: {g.error}", file=sys.stderr)
+            return 2
+        for r in g.runs:
+            print(f"{r.run_id}  {r.problem:22s} {r.state:24s} gen {r.generation:6d}  "
+                  f"evals {r.evaluations:9d}  best J_mod {r.best_j_mod:.3e}  {r.elapsed_s:8.1f} s")
+        return 0
+    finally:
+        c.close()
+
+
+def cmd_cancel(args) -> int:
+    from orbit_opt_msgs import srv as S
+
+    from . import common
+    c = _Client()
+    try:
+        r = c.call(S.CancelRun, f"{common.NS}/cancel", S.CancelRun.Request(run_id=args.run_id))
+        print(f"{args.run_id}: {'cancelling' if r.ok else r.error}")
+        return 0 if r.ok else 2
+    finally:
+        c.close()
+
+
+def cmd_problems(args) -> int:
+    from orbit_opt_msgs import srv as S
+
+    from . import common
+    c = _Client()
+    try:
+        r = c.call(S.ListProblems, f"{common.NS}/list_problems", S.ListProblems.Request())
+        for p in r.problems:
+            print(f"{p.name:22s} {p.description}")
+        return 0
+    finally:
+        c.close()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="orbit-opt", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    up = sub.add_parser("up", help="start the ROS graph (problem server, manager, refiner, evaluators)")
+    up.add_argument("--evaluators", type=int, default=2)
+    up.add_argument("--no-refiner", action="store_true")
+    up.add_argument("--log-dir", default=None, help="write each node's output to DIR/<node>.log")
+    up.add_argument("--batch-timeout", type=float, default=60.0,
+                    help="seconds before an unanswered batch is re-dispatched")
+    up.set_defaults(fn=cmd_up)
+    rq = sub.add_parser("request", help="request a transfer and follow it to the result")
+    rq.add_argument("problem")
+    rq.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a setting, e.g. de.max_generations=5 (repeatable)")
+    rq.add_argument("--json", action="store_true", help="print the result as one JSON line last")
+    rq.add_argument("--no-wait", action="store_true", help="print the run id and return")
+    rq.add_argument("--timeout", type=float, default=0.0, help="cancel after this many seconds")
+    rq.add_argument("--service-timeout", type=float, default=60.0)
+    rq.set_defaults(fn=cmd_request)
+    st = sub.add_parser("status", help="status of one run or of all runs")
+    st.add_argument("run_id", nargs="?")
+    st.set_defaults(fn=cmd_status)
+    ca = sub.add_parser("cancel", help="cancel a run")
+    ca.add_argument("run_id")
+    ca.set_defaults(fn=cmd_cancel)
+    pr = sub.add_parser("problems", help="list the problem catalogue")
+    pr.set_defaults(fn=cmd_problems)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.cmd == "up" and args.evaluators < 0:
+        raise SystemExit("orbit-opt up: --evaluators must be >= 0")
+    return args.fn(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""Names, QoS profiles and the node main() idiom shared by every node."""
+from __future__ import annotations
+
+import hashlib
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+NS = "/orbit_opt"
+EVALUATOR_PREFIX = f"{NS}/evaluators/"
+EVALUATE_SERVICE = "evaluate_batch"
+
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    durability=DurabilityPolicy.VOLATILE, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def problem_key(problem_json: str) -> str:
+    return hashlib.sha256(problem_json.encode()).hexdigest()[:16]
+
+
+def evaluator_service(name: str) -> str:
+    return f"{EVALUATOR_PREFIX}{name}/{EVALUATE_SERVICE}"
+
+
+def spin_node(make_node, args=None, threads: int = 1) -> None:
+    """rclpy.init, build, spin until SIGINT/SIGTERM, clean shutdown (exit code 0)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        if threads > 1:
+            ex = MultiThreadedExecutor(num_threads=threads)
+            ex.add_node(node)
+            ex.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,121 @@
+"""Spreads a DE batch over the live evaluators and gathers it back, surviving faults.
+
+Rows are cut into chunks; each chunk goes to one evaluator's own service. A chunk whose
+evaluator vanished from the graph, failed, or did not answer within `timeout_s` is sent again
+to another evaluator. With no evaluator alive it waits (run state says so) and resumes when
+one joins. Each row's cost depends on the row alone, so results are identical whatever the
+assignment.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from orbit_opt.problems import PARAMETER_NAMES
+from orbit_opt_msgs import msg as M
+from orbit_opt_msgs import srv as S
+
+from . import common
+
+
+class Cancelled(Exception):
+    pass
+
+
+class BatchRejected(Exception):
+    """An evaluator refused the batch as invalid (not a fault: re-sending would not help)."""
+
+
+class Dispatcher:
+    def __init__(self, node, callback_group, timeout_s: float = 60.0, chunks_per_evaluator: int = 1):
+        self.node = node
+        self.cbg = callback_group
+        self.timeout_s = timeout_s
+        self.chunks_per_evaluator = chunks_per_evaluator
+        self._clients = {}
+        self._lock = threading.Lock()
+        self._batch_id = 0
+        self.redispatched = 0
+
+    def live_evaluators(self) -> list[str]:
+        names = []
+        for name, _types in self.node.get_service_names_and_types():
+            if name.startswith(common.EVALUATOR_PREFIX) and name.endswith("/" + common.EVALUATE_SERVICE):
+                names.append(name)
+        return sorted(names)
+
+    def _client(self, service: str):
+        with self._lock:
+            c = self._clients.get(service)
+            if c is None:
+                c = self.node.create_client(S.EvaluateBatch, service, callback_group=self.cbg)
+                self._clients[service] = c
+            return c
+
+    def evaluate(self, problem_msg, rows: np.ndarray, *, run_id: str, generation: int,
+                 cancelled=lambda: False, on_wait=lambda waiting: None) -> np.ndarray:
+        rows = np.asarray(rows, float)
+        m = len(rows)
+        costs = np.full(m, np.nan)
+        todo: list[np.ndarray] = []
+        inflight = {}   # chunk key -> (future, service, t_sent, idx)
+        waiting = False
+        while True:
+            if cancelled():
+                for fut, *_ in inflight.values():
+                    fut.cancel()
+                raise Cancelled()
+            live = self.live_evaluators()
+            if not todo and not inflight and np.isnan(costs).any():
+                n_chunks = max(1, min(m, len(live) * self.chunks_per_evaluator or 1))
+                todo = [idx for idx in np.array_split(np.flatnonzero(np.isnan(costs)), n_chunks)
+                        if len(idx)]
+            busy = {svc for _, svc, _, _ in inflight.values()}
+            idle = [s for s in live if s not in busy]
+            if not live and not inflight:
+                if not waiting:
+                    waiting = True
+                    on_wait(True)
+                time.sleep(0.2)
+                continue
+            if waiting:
+                waiting = False
+                on_wait(False)
+            while todo and idle:
+                idx = todo.pop(0)
+                svc = idle.pop(0)
+                cli = self._client(svc)
+                self._batch_id += 1
+                req = S.EvaluateBatch.Request()
+                req.problem = problem_msg
+                req.batch = M.EvaluationBatch(
+                    run_id=run_id, generation=generation, batch_id=self._batch_id,
+                    indices=[int(i) for i in idx], n_params=len(PARAMETER_NAMES),
+                    parameters=[float(v) for v in rows[idx].ravel()])
+                inflight[self._batch_id] = (cli.call_async(req), svc, time.time(), idx)
+            now = time.time()
+            for key in list(inflight):
+                fut, svc, t_sent, idx = inflight[key]
+                if fut.done():
+                    del inflight[key]
+                    resp = fut.result() if fut.exception() is None else None
+                    if resp is not None and resp.ok and list(resp.results.indices) == list(idx):
+                        costs[idx] = np.asarray(resp.results.j_mod, float)
+                    elif resp is not None and not resp.ok:
+                        raise BatchRejected(resp.error)
+                    else:
+                        self.redispatched += 1
+                        todo.append(idx)
+                elif now - t_sent > self.timeout_s or svc not in live:
+                    fut.cancel()
+                    del inflight[key]
+                    self.redispatched += 1
+                    todo.append(idx)
+                    self.node.get_logger().warn(
+                        f"{svc}: no answer for generation {generation}; re-dispatching "
+                        f"{len(idx)} rows")
+            if not todo and not inflight and not np.isnan(costs).any():
+                return costs
+            time.sleep(0.001)

@@ -1,0 +1,84 @@
+"""evaluator: serves evaluate_batch for the DE manager; one per core, any host in the domain.
+
+Each evaluator has its own service, /orbit_opt/evaluators/<node name>/evaluate_batch, so the
+manager can address and re-dispatch batches per evaluator; joining and leaving is seen in
+the ROS graph. Compiled dynamics are cached per problem (and on disk across processes).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from collections import OrderedDict
+
+import numpy as np
+from rclpy.node import Node
+
+from orbit_opt.cost import TransferEvaluator
+from orbit_opt.problems import PARAMETER_NAMES, ProblemError
+from orbit_opt_msgs import msg as M
+from orbit_opt_msgs import srv as S
+
+from . import common, convert
+
+MAX_ROWS = 100_000
+CACHE_SIZE = 8
+
+
+class Evaluator(Node):
+    def __init__(self):
+        super().__init__("evaluator")
+        self.cache: OrderedDict = OrderedDict()
+        self.delay_s = float(self.declare_parameter("delay_s", 0.0).value)  # for fault tests
+        self.srv = self.create_service(S.EvaluateBatch, common.evaluator_service(self.get_name()),
+                                       self.on_batch)
+        self.get_logger().info(f"serving {common.evaluator_service(self.get_name())}")
+
+    def _evaluator(self, problem_msg) -> TransferEvaluator:
+        p = convert.problem_from_msg(problem_msg)
+        key = common.problem_key(p.to_json())
+        ev = self.cache.get(key)
+        if ev is None:
+            ev = TransferEvaluator(p)
+            self.cache[key] = ev
+            while len(self.cache) > CACHE_SIZE:
+                self.cache.popitem(last=False)
+        self.cache.move_to_end(key)
+        return ev
+
+    def on_batch(self, req, resp):
+        b = req.batch
+        t0 = time.time()
+        try:
+            n = int(b.n_params)
+            if n != len(PARAMETER_NAMES):
+                raise ProblemError(f"batch.n_params: expected {len(PARAMETER_NAMES)}, got {n}")
+            if len(b.parameters) != n * len(b.indices):
+                raise ProblemError("batch.parameters: length must be n_params * len(indices)")
+            if len(b.indices) > MAX_ROWS:
+                raise ProblemError(f"batch: at most {MAX_ROWS} rows")
+            ev = self._evaluator(req.problem)
+            rows = np.asarray(b.parameters, float).reshape(len(b.indices), n)
+            J, R, St = ev.batch(rows)
+        except ProblemError as exc:
+            resp.ok, resp.error = False, str(exc)
+            return resp
+        except Exception as exc:   # never let one bad request take the evaluator down
+            resp.ok, resp.error = False, f"evaluation failed: {exc}"
+            return resp
+        if self.delay_s:
+            time.sleep(self.delay_s)
+        resp.ok = True
+        resp.results = M.EvaluationResults(
+            run_id=b.run_id, generation=b.generation, batch_id=b.batch_id,
+            evaluator=self.get_name(), indices=list(b.indices), j_mod=convert.as_float_list(J),
+            n_residuals=R.shape[1], residuals=convert.as_float_list(np.nan_to_num(R, nan=1e300)),
+            status=[int(s) for s in St], compute_s=time.time() - t0)
+        return resp
+
+
+def main(args=None):
+    common.spin_node(Evaluator, args=args if args is not None else sys.argv)
+
+
+if __name__ == "__main__":
+    main()

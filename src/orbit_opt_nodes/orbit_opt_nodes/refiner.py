@@ -1,0 +1,64 @@
+"""refiner: serves /orbit_opt/refine (Nelder-Mead + shooting polish from the core) and
+publishes each refined trajectory on /orbit_opt/trajectory (latched)."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from rclpy.node import Node
+
+from orbit_opt.problems import PARAMETER_NAMES, ProblemError
+from orbit_opt.refine import Refiner
+from orbit_opt.trajectory import sample
+from orbit_opt_msgs import msg as M
+from orbit_opt_msgs import srv as S
+
+from . import common, convert
+
+
+class RefinerNode(Node):
+    def __init__(self):
+        super().__init__("refiner")
+        self.cache = {}
+        self.pub = self.create_publisher(M.Trajectory, f"{common.NS}/trajectory", common.LATCHED)
+        self.create_service(S.Refine, f"{common.NS}/refine", self.on_refine)
+        self.get_logger().info("ready")
+
+    def on_refine(self, req, resp):
+        t0 = time.time()
+        try:
+            p = convert.problem_from_msg(req.problem)
+            chi = np.asarray(req.parameters, float)
+            if chi.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(chi)):
+                raise ProblemError(f"parameters: expected {len(PARAMETER_NAMES)} finite values")
+            key = common.problem_key(p.to_json())
+            refiner = self.cache.get(key)
+            if refiner is None:
+                refiner = self.cache[key] = Refiner(p)
+                while len(self.cache) > 4:
+                    self.cache.pop(next(iter(self.cache)))
+            r = refiner.refine(chi)
+            traj = convert.trajectory_to_msg(sample(refiner.ev, r.chi), req.run_id, p.name,
+                                             convert.stamp_now(self))
+        except ProblemError as exc:
+            resp.ok, resp.error = False, str(exc)
+            return resp
+        except Exception as exc:
+            resp.ok, resp.error = False, f"refinement failed: {exc}"
+            return resp
+        self.pub.publish(traj)
+        resp.ok = True
+        resp.result = convert.evaluation_to_result(
+            r.evaluation, r.chi, refiner.ev.residual_names, run_id=req.run_id, problem=p.name,
+            status=0 if r.evaluation.status == 0 else 1, trajectory=traj,
+            evaluations=sum(n for _, _, n in r.stages), wall_time_s=time.time() - t0,
+            stamp=convert.stamp_now(self))
+        return resp
+
+
+def main(args=None):
+    common.spin_node(RefinerNode, args=args)
+
+
+if __name__ == "__main__":
+    main()
