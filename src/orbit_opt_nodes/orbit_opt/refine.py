@@ -73,12 +73,20 @@ class Refiner:
         return np.r_[e.residuals, norm]
 
     def shoot(self, chi0, tol: float) -> tuple[np.ndarray, int]:
+        """Levenberg-Marquardt on the square shooting system; kept only if chi stays in bounds.
+
+        LM (MINPACK) converged where the bounded trust-region variant stalled on this
+        problem's kinks (arc structure changes); t_f is scaled by 1000 s.
+        """
         chi0 = normalise_costate(chi0)
-        z0 = np.clip(self._to_z(chi0), 0.0, 1.0)
-        res = least_squares(lambda z: self.shooting_residuals(self._to_chi(z)), z0,
-                            bounds=(0.0, 1.0), method="trf", xtol=1e-15, ftol=1e-15,
-                            gtol=1e-15, diff_step=1e-9, max_nfev=400)
-        return self._to_chi(res.x), int(res.nfev)
+        x_scale = np.r_[np.ones(7), 1000.0]
+        res = least_squares(self.shooting_residuals, chi0, method="lm", x_scale=x_scale,
+                            diff_step=1e-7, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
+        chi = normalise_costate(res.x)
+        chi[6] = (chi[6] + np.pi) % (2 * np.pi) - np.pi     # x6_0 is an angle
+        if np.any(chi < self.lo) or np.any(chi > self.hi):
+            return chi0, int(res.nfev)
+        return chi, int(res.nfev)
 
     def refine(self, chi0, *, nelder_mead_iterations: int | None = None,
                shooting_tolerance: float | None = None) -> RefineResult:
