@@ -6,6 +6,10 @@ import signal
 import subprocess
 import time
 
+import rclpy
+from orbit_opt_msgs import msg as M
+from orbit_opt_msgs import srv as S
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 INSTALL = os.path.join(ROOT, "ros_ws", "install")
 LIBEXEC = os.path.join(INSTALL, "orbit_opt_nodes", "lib", "orbit_opt_nodes")
@@ -65,3 +69,64 @@ def wait_until(pred, timeout=30.0, step=0.1):
             return True
         time.sleep(step)
     return False
+
+
+SHORT = ["de.population=16", "de.max_generations=4", "de.seed=11",
+         "refinement.nelder_mead_max_iterations=10"]
+
+
+class Graph:
+    def __init__(self, tmp):
+        self.tmp = tmp
+        self.procs = {}
+        rclpy.init()
+        self.node = rclpy.create_node("test_pipeline_client")
+        self.results = []
+        self.node.create_subscription(M.TransferResult, "/orbit_opt/result",
+                                      self.results.append, 10)
+
+    def start(self, name, exe, *ros_args):
+        args = ["--ros-args", *ros_args] if ros_args else []
+        self.procs[name] = start_node(exe, *args, log_path=str(self.tmp / f"{name}.log"))
+        return self.procs[name]
+
+    def start_evaluator(self, name, *params):
+        self.start(name, "evaluator", "-r", f"__node:={name}", *params)
+        svc = f"/orbit_opt/evaluators/{name}/evaluate_batch"
+        assert wait_until(lambda: svc in dict(self.node.get_service_names_and_types()), 60)
+
+    def stop(self, name, sig=signal.SIGINT):
+        return stop(self.procs.pop(name), sig)
+
+    def call(self, srv, name, req, timeout=60.0):
+        return call(self.node, self.node.create_client(srv, name), req, timeout)
+
+    def request(self, *overrides, problem="paper000-global"):
+        return self.call(S.RequestTransfer, "/orbit_opt/request_transfer",
+                         S.RequestTransfer.Request(problem_name=problem, overrides=list(overrides)))
+
+    def status(self, run_id):
+        return self.call(S.GetResult, "/orbit_opt/get_result", S.GetResult.Request(run_id=run_id))
+
+    def wait_result(self, run_id, timeout=300.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            g = self.status(run_id)
+            assert g.found, g.error
+            if g.runs[0].state in ("done", "cancelled", "failed"):
+                return g.runs[0], g.result
+            time.sleep(0.3)
+        raise TimeoutError(run_id)
+
+    def close(self):
+        for name in list(self.procs):
+            self.stop(name)
+        self.node.destroy_node()
+        rclpy.shutdown()
+
+
+
+
+def STREAM_QOS():
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)

@@ -13,64 +13,12 @@ from orbit_opt_msgs import srv as S
 from orbit_opt_msgs.action import SolveTransfer
 
 import rosutil
-
-SHORT = ["de.population=16", "de.max_generations=4", "de.seed=11",
-         "refinement.nelder_mead_max_iterations=10"]
-
-
-class Graph:
-    def __init__(self, tmp):
-        self.tmp = tmp
-        self.procs = {}
-        rclpy.init()
-        self.node = rclpy.create_node("test_pipeline_client")
-        self.results = []
-        self.node.create_subscription(M.TransferResult, "/orbit_opt/result",
-                                      self.results.append, 10)
-
-    def start(self, name, exe, *ros_args):
-        args = ["--ros-args", *ros_args] if ros_args else []
-        self.procs[name] = rosutil.start_node(exe, *args, log_path=str(self.tmp / f"{name}.log"))
-        return self.procs[name]
-
-    def start_evaluator(self, name, *params):
-        self.start(name, "evaluator", "-r", f"__node:={name}", *params)
-        svc = f"/orbit_opt/evaluators/{name}/evaluate_batch"
-        assert rosutil.wait_until(lambda: svc in dict(self.node.get_service_names_and_types()), 60)
-
-    def stop(self, name, sig=signal.SIGINT):
-        return rosutil.stop(self.procs.pop(name), sig)
-
-    def call(self, srv, name, req, timeout=60.0):
-        return rosutil.call(self.node, self.node.create_client(srv, name), req, timeout)
-
-    def request(self, *overrides, problem="paper000-global"):
-        return self.call(S.RequestTransfer, "/orbit_opt/request_transfer",
-                         S.RequestTransfer.Request(problem_name=problem, overrides=list(overrides)))
-
-    def status(self, run_id):
-        return self.call(S.GetResult, "/orbit_opt/get_result", S.GetResult.Request(run_id=run_id))
-
-    def wait_result(self, run_id, timeout=300.0):
-        end = time.time() + timeout
-        while time.time() < end:
-            g = self.status(run_id)
-            assert g.found, g.error
-            if g.runs[0].state in ("done", "cancelled", "failed"):
-                return g.runs[0], g.result
-            time.sleep(0.3)
-        raise TimeoutError(run_id)
-
-    def close(self):
-        for name in list(self.procs):
-            self.stop(name)
-        self.node.destroy_node()
-        rclpy.shutdown()
+from rosutil import SHORT
 
 
 @pytest.fixture(scope="module")
 def graph(tmp_path_factory):
-    g = Graph(tmp_path_factory.mktemp("pipeline"))
+    g = rosutil.Graph(tmp_path_factory.mktemp("pipeline"))
     g.start("problem_server", "problem_server")
     g.start("de_manager", "de_manager", "-p", "batch_timeout_s:=4.0", "-p", "max_population:=400")
     g.start("refiner", "refiner")

@@ -27,6 +27,8 @@ setup(
             'de_manager = orbit_opt_nodes.de_manager:main',
             'evaluator = orbit_opt_nodes.evaluator:main',
             'refiner = orbit_opt_nodes.refiner:main',
+            'recorder = orbit_opt_nodes.recorder:main',
+            'replayer = orbit_opt_nodes.replayer:main',
             'orbit-opt = orbit_opt_nodes.cli:main',
         ],
     },

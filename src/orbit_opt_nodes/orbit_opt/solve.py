@@ -29,6 +29,7 @@ class CampaignResult:
     generations: int
     wall_time_s: float
     history: list = field(default_factory=list)   # (restart, generation, best J, median J)
+    refined: list = field(default_factory=list)   # (restart, chi, Evaluation) of every polish
 
 
 def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-3) -> list:
@@ -50,6 +51,7 @@ def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-3) -> list
 class Campaign:
     def __init__(self, problem: Problem, batch: Callable | None = None,
                  refine: Callable | None = None, *, candidates_per_run: int = 3,
+                 refine_many: Callable | None = None,
                  on_generation: Callable | None = None, should_stop: Callable | None = None,
                  log: Callable | None = None):
         self.problem = problem
@@ -61,6 +63,9 @@ class Campaign:
             refiner = Refiner(problem)
             refine = refiner.refine
         self.refine = refine
+        # refine_many(list of chi) -> list of RefineResult, e.g. a process pool's map
+        self.refine_many = refine_many or (lambda chis: [self.refine(c) for c in chis])
+        self.tolerance = problem.refinement.shooting_tolerance * 100
         self.final_ev = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance)
         self.k = candidates_per_run
         self.on_generation = on_generation or (lambda restart, gen: None)
@@ -71,10 +76,11 @@ class Campaign:
         p = self.problem
         d = p.de
         t0 = time.time()
-        archive = Archive(tolerance=p.refinement.shooting_tolerance * 100)
+        archive = Archive(tolerance=self.tolerance)
         evaluations = generations = 0
         best_chi, best_e = None, None
         history = []
+        refined = []
         cancelled = False
         for restart in range(d.restarts):
             de = DifferentialEvolution(p.lower, p.upper, population=d.population, f=d.f, cr=d.cr,
@@ -93,11 +99,12 @@ class Campaign:
             generations += de.generation
             self.log(f"restart {restart}: DE stopped at generation {gen.index} "
                      f"({gen.stop_reason or 'cancelled'}), best J_mod {gen.best_cost:.3e}")
-            for chi in distinct_candidates(gen, 1 if cancelled else self.k):
-                if self.refine is not None and not cancelled:
-                    r: RefineResult = self.refine(chi)
-                    chi = r.chi
+            cands = distinct_candidates(gen, 1 if cancelled else self.k)
+            if self.refine is not None and not cancelled:
+                cands = [r.chi for r in self.refine_many(cands)]
+            for chi in cands:
                 e = self.final_ev.evaluate(chi)
+                refined.append((restart, np.array(chi), e))
                 if archive.add(chi, e, source=f"restart {restart}"):
                     self.log(f"archive: x7f {e.x7f:.4f}, t_f {e.tf_s:.0f} s, "
                              f"{e.powered_arcs} powered arcs, J_mod {e.j_mod:.2e}")
@@ -110,4 +117,4 @@ class Campaign:
             best_chi, best_e = entry.chi, entry.evaluation
         status = "cancelled" if cancelled else ("converged" if entry else "not_converged")
         return CampaignResult(status, best_chi, best_e, archive, evaluations, generations,
-                              time.time() - t0, history)
+                              time.time() - t0, history, refined)

@@ -15,7 +15,7 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0] else __file__))
-NODES = ("problem_server", "de_manager", "refiner", "evaluator")
+
 
 
 def _node_cmd(exe: str, *ros_args: str) -> list:
@@ -31,6 +31,8 @@ def cmd_up(args) -> int:
                                           f"batch_timeout_s:={args.batch_timeout}")))
     if not args.no_refiner:
         specs.append(("refiner", _node_cmd("refiner")))
+    if args.record:
+        specs.append(("recorder", _node_cmd("recorder", "-p", f"output_dir:={args.record}")))
     for k in range(1, args.evaluators + 1):
         specs.append((f"evaluator_{k}", _node_cmd("evaluator", "-r", f"__node:=evaluator_{k}")))
     procs = []
@@ -235,6 +237,38 @@ def cmd_problems(args) -> int:
         c.close()
 
 
+def cmd_report(args) -> int:
+    from .report import report
+    from .runlog import LogError
+    try:
+        s = report(args.log, args.out)
+    except LogError as exc:
+        print(f"orbit-opt report: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {len(s['figures'])} figures and summary.md/json to {args.out}")
+    return 0
+
+
+def cmd_runs(args) -> int:
+    from .report import list_runs
+    rows = list_runs(args.dir)
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    if not rows:
+        print(f"no run logs in {args.dir}")
+    for r in rows:
+        if "log_error" in r:
+            print(f"{r['file']:24s} unreadable: {r['log_error']}")
+        elif "status" in r:
+            print(f"{r['file']:24s} {r['problem']:22s} {r['status']:14s} x7f {r['x7f']:.4f}  "
+                  f"t_f {r['tf_s']:9.1f} s  J_mod {r['J_mod']:.2e}  arcs {r['powered_arcs']}  "
+                  f"{r['wall_time_s']:.0f} s")
+        else:
+            print(f"{r['file']:24s} (no result yet, {r['messages_convergence']} generations)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="orbit-opt", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -242,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     up = sub.add_parser("up", help="start the ROS graph (problem server, manager, refiner, evaluators)")
     up.add_argument("--evaluators", type=int, default=2)
     up.add_argument("--no-refiner", action="store_true")
+    up.add_argument("--record", metavar="DIR", default=None,
+                    help="also start the recorder, writing DIR/<run_id>.mcap")
     up.add_argument("--log-dir", default=None, help="write each node's output to DIR/<node>.log")
     up.add_argument("--batch-timeout", type=float, default=60.0,
                     help="seconds before an unanswered batch is re-dispatched")
@@ -263,6 +299,14 @@ def build_parser() -> argparse.ArgumentParser:
     ca.set_defaults(fn=cmd_cancel)
     pr = sub.add_parser("problems", help="list the problem catalogue")
     pr.set_defaults(fn=cmd_problems)
+    rp = sub.add_parser("report", help="figures and summary of a run, from its MCAP log")
+    rp.add_argument("log")
+    rp.add_argument("--out", required=True)
+    rp.set_defaults(fn=cmd_report)
+    rn = sub.add_parser("runs", help="list recorded runs with their headline numbers")
+    rn.add_argument("--dir", default="runs")
+    rn.add_argument("--json", action="store_true")
+    rn.set_defaults(fn=cmd_runs)
     return ap
 
 

@@ -279,7 +279,7 @@ class DEManager(Node):
                                          convert.stamp_now(self))
         status = R.STATUS_SUCCESS if res.status == "converged" else R.STATUS_NOT_CONVERGED
         err = "" if status == R.STATUS_SUCCESS else (
-            f"no extremal with J_mod <= {campaign_tolerance(p):.0e} found; best J_mod "
+            f"no extremal with J_mod <= {campaign.tolerance:.0e} found; best J_mod "
             f"{res.evaluation.j_mod:.3e} returned")
         msg = convert.evaluation_to_result(
             res.evaluation, res.chi, ev.residual_names, run_id=run.run_id, problem=p.name,
@@ -331,10 +331,6 @@ class DEManager(Node):
             for run in self.runs.values():
                 run.cancel.set()
             self.queue_cv.notify_all()
-
-
-def campaign_tolerance(p) -> float:
-    return p.refinement.shooting_tolerance * 100
 
 
 def main(args=None):

@@ -38,6 +38,10 @@ class Dispatcher:
         self._lock = threading.Lock()
         self._batch_id = 0
         self.redispatched = 0
+        # evaluators that timed out: a dead one stays in the DDS graph for a while, so it is
+        # skipped (while others are alive) until it has been quiet for `suspect_s`
+        self.suspect_s = 10.0 * timeout_s
+        self._suspect = {}
 
     def live_evaluators(self) -> list[str]:
         names = []
@@ -68,6 +72,9 @@ class Dispatcher:
                     fut.cancel()
                 raise Cancelled()
             live = self.live_evaluators()
+            trusted = [s for s in live if time.time() - self._suspect.get(s, -1e18) > self.suspect_s]
+            if trusted:
+                live = trusted
             if not todo and not inflight and np.isnan(costs).any():
                 n_chunks = max(1, min(m, len(live) * self.chunks_per_evaluator or 1))
                 todo = [idx for idx in np.array_split(np.flatnonzero(np.isnan(costs)), n_chunks)
@@ -102,6 +109,7 @@ class Dispatcher:
                     del inflight[key]
                     resp = fut.result() if fut.exception() is None else None
                     if resp is not None and resp.ok and list(resp.results.indices) == list(idx):
+                        self._suspect.pop(svc, None)
                         costs[idx] = np.asarray(resp.results.j_mod, float)
                     elif resp is not None and not resp.ok:
                         raise BatchRejected(resp.error)
@@ -109,6 +117,7 @@ class Dispatcher:
                         self.redispatched += 1
                         todo.append(idx)
                 elif now - t_sent > self.timeout_s or svc not in live:
+                    self._suspect[svc] = now
                     fut.cancel()
                     del inflight[key]
                     self.redispatched += 1

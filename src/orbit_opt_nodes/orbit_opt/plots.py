@@ -1,0 +1,108 @@
+"""Paper-style figures (PNG) from plain arrays: powered arcs red, coasts blue (paper 000)."""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .elements import mee_to_cartesian  # noqa: E402
+
+RED, BLUE = "tab:red", "tab:blue"
+
+
+def _segments(t, throttle):
+    """Index ranges of constant throttle."""
+    if len(t) == 0:
+        return []
+    cuts = [0] + [i for i in range(1, len(t)) if throttle[i] != throttle[i - 1]] + [len(t)]
+    return [(a, b, throttle[a] > 0.5) for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def orbit_points(mee5, du_km: float, n: int = 361) -> np.ndarray:
+    return np.array([mee_to_cartesian(np.r_[mee5[:5], L])[0] * du_km
+                     for L in np.linspace(0, 2 * math.pi, n)])
+
+
+def trajectory_3d(path, position_km, throttle, orbits=(), title=""):
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    for a, b, powered in _segments(np.arange(len(throttle)), throttle):
+        seg = position_km[a:b + 1]
+        ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=RED if powered else BLUE,
+                lw=1.6 if powered else 0.9)
+    for label, pts in orbits:
+        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "k--", lw=0.7, label=label)
+    u, v = np.mgrid[0:2 * np.pi:30j, 0:np.pi:15j]
+    R = 6378.136
+    ax.plot_wireframe(R * np.cos(u) * np.sin(v), R * np.sin(u) * np.sin(v), R * np.cos(v),
+                      color="0.8", lw=0.3)
+    lim = np.max(np.abs(position_km)) if len(position_km) else R
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_zlim(-lim, lim)
+    ax.set_xlabel("x [km]")
+    ax.set_ylabel("y [km]")
+    ax.set_zlabel("z [km]")
+    ax.plot([], [], color=RED, label="powered")
+    ax.plot([], [], color=BLUE, label="coast")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def time_series(path, t_s, y, throttle, ylabel, title="", zero_line=False, degrees=False):
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    yy = np.degrees(y) if degrees else y
+    for a, b, powered in _segments(t_s, throttle):
+        ax.plot(t_s[a:b + 1], yy[a:b + 1], color=RED if powered else BLUE)
+    if zero_line:
+        ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def convergence(path, generations, best, median, title=""):
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    ax.semilogy(generations, np.maximum(best, 1e-16), label="best J_mod")
+    ax.semilogy(generations, np.maximum(median, 1e-16), label="median J_mod", alpha=0.7)
+    ax.set_xlabel("evaluation round (generation, restarts concatenated)")
+    ax.set_ylabel("J_mod")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def trajectory_figures(out_dir, prefix, t_s, states, position_km, switching, alpha, beta,
+                       throttle, orbits=(), title=""):
+    """The paper's figure set for one transfer; returns the written paths."""
+    os.makedirs(out_dir, exist_ok=True)
+    paths = {}
+    p = os.path.join(out_dir, f"{prefix}trajectory.png")
+    trajectory_3d(p, position_km, throttle, orbits, title)
+    paths["trajectory"] = p
+    for key, y, label, kw in [
+        ("switching_function", switching, "switching function S", dict(zero_line=True)),
+        ("alpha", alpha, "alpha [deg]", dict(degrees=True)),
+        ("beta", beta, "beta [deg]", dict(degrees=True)),
+        ("mass_ratio", states[:, 6], "mass ratio x7", {}),
+    ]:
+        p = os.path.join(out_dir, f"{prefix}{key}.png")
+        time_series(p, t_s, y, throttle, label, title, **kw)
+        paths[key] = p
+    return paths

@@ -1,0 +1,112 @@
+"""recorder: writes every run's traffic to <output_dir>/<run_id>.mcap (standard ROS 2 MCAP).
+
+Messages arrive serialized (raw subscriptions) and are written as received: no decode and
+re-encode on the way. A run's file opens at its first message and closes, with a summary,
+when its TransferResult arrives; the latest problem catalogue is copied into each new file.
+Optional: one file for the whole session (parameter per_session). Files are flushed every
+`flush_period_s`, so a SIGKILL loses at most that much; SIGINT/SIGTERM close them cleanly.
+"""
+from __future__ import annotations
+
+import os
+import time
+
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+
+from orbit_opt_msgs import msg as M
+
+from . import common
+from .runlog import RunLogWriter
+
+TOPICS = [  # topic, type, qos, carries run_id
+    (f"{common.NS}/problems", "orbit_opt_msgs/msg/ProblemCatalog", M.ProblemCatalog, common.LATCHED, False),
+    (f"{common.NS}/convergence", "orbit_opt_msgs/msg/Convergence", M.Convergence, common.STREAM, True),
+    (f"{common.NS}/trajectory", "orbit_opt_msgs/msg/Trajectory", M.Trajectory, common.LATCHED, True),
+    (f"{common.NS}/result", "orbit_opt_msgs/msg/TransferResult", M.TransferResult, common.LATCHED, True),
+]
+
+
+def _stamp_ns(msg) -> int | None:
+    st = getattr(msg, "stamp", None)
+    if st is None or (st.sec == 0 and st.nanosec == 0):
+        return None
+    return st.sec * 1_000_000_000 + st.nanosec
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__("recorder")
+        self.output_dir = str(self.declare_parameter("output_dir", "runs").value)
+        self.per_session = bool(self.declare_parameter("per_session", False).value)
+        period = float(self.declare_parameter("flush_period_s", 1.0).value)
+        os.makedirs(self.output_dir, exist_ok=True)
+        self.writers: dict[str, RunLogWriter] = {}
+        self.finished: set[str] = set()
+        self.catalog = None   # (bytes, log_time, publish_time)
+        self.session = None
+        if self.per_session:
+            name = time.strftime("session-%Y%m%d-%H%M%S") + f"-{os.getpid()}.mcap"
+            self.session = RunLogWriter(os.path.join(self.output_dir, name))
+        self.received = 0
+        self.started_ns = time.time_ns()
+        for topic, tname, cls, qos, per_run in TOPICS:
+            self.create_subscription(
+                cls, topic,
+                lambda data, t=topic, n=tname, c=cls, q=qos, r=per_run: self.on_raw(t, n, c, q, r, data),
+                qos, raw=True)
+        self.create_timer(period, self.flush)
+        self.get_logger().info(f"recording to {os.path.abspath(self.output_dir)}")
+
+    def on_raw(self, topic, tname, cls, qos, per_run, data: bytes):
+        now = time.time_ns()
+        self.received += 1
+        msg = deserialize_message(data, cls)
+        pub = _stamp_ns(msg)
+        if self.session is not None:
+            self.session.write(topic, tname, data, now, pub, qos)
+        if not per_run:
+            self.catalog = (data, now, pub)
+            for w in self.writers.values():
+                w.write(topic, tname, data, now, pub, qos)
+            return
+        run_id = msg.run_id
+        if not run_id or run_id in self.finished and topic != f"{common.NS}/result":
+            return
+        w = self.writers.get(run_id)
+        if w is None:
+            if run_id in self.finished or (pub is not None and pub < self.started_ns - 1_000_000_000):
+                return   # latched history of runs that ended before this recorder started
+            w = RunLogWriter(os.path.join(self.output_dir, f"{run_id}.mcap"))
+            self.writers[run_id] = w
+            if self.catalog is not None:
+                cdata, ct, cp = self.catalog
+                w.write(TOPICS[0][0], TOPICS[0][1], cdata, ct, cp, TOPICS[0][3])
+            self.get_logger().info(f"run {run_id}: recording {w.path}")
+        w.write(topic, tname, data, now, pub, qos)
+        if topic == f"{common.NS}/result":
+            w.close()
+            del self.writers[run_id]
+            self.finished.add(run_id)
+            self.get_logger().info(f"run {run_id}: closed {w.path} ({w.count} messages)")
+
+    def flush(self):
+        for w in list(self.writers.values()):
+            w.flush()
+        if self.session is not None:
+            self.session.flush()
+
+    def close(self):
+        for w in list(self.writers.values()):
+            w.close()
+        self.writers.clear()
+        if self.session is not None:
+            self.session.close()
+
+
+def main(args=None):
+    common.spin_node(Recorder, args=args)
+
+
+if __name__ == "__main__":
+    main()

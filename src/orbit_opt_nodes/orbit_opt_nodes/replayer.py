@@ -1,0 +1,92 @@
+"""replayer: republishes a run log's topics with their recorded relative timing.
+
+  replayer --ros-args -p file:=runs/X.mcap -p rate:=10.0 [-p topics:="['/orbit_opt/convergence']"] [-p loop:=true]
+
+rate scales time (2.0 = twice as fast; 0 = as fast as possible). Each topic is published
+with its recorded type and QoS (latched topics stay latched).
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.node import Node
+
+from . import common
+from .runlog import LogError, message_class, qos_from_yaml, read_messages
+
+
+class Replayer(Node):
+    def __init__(self):
+        super().__init__("replayer")
+        self.file = str(self.declare_parameter("file", "").value)
+        self.rate = float(self.declare_parameter("rate", 1.0).value)
+        self.topics = list(self.declare_parameter("topics", [""]).value or [])
+        self.topics = [t for t in self.topics if t] or None
+        self.loop = bool(self.declare_parameter("loop", False).value)
+        self.exit_when_done = bool(self.declare_parameter("exit_when_done", True).value)
+        if not self.file:
+            raise LogError("parameter 'file' is required (-p file:=runs/<run_id>.mcap)")
+        if self.rate < 0:
+            raise LogError("parameter 'rate' must be >= 0")
+        # read everything once up front: a corrupt file fails here, before anything is published
+        self.records = list(read_messages(self.file, topics=self.topics, decode=False))
+        self.pubs = {}
+        for topic, tname, _, _, qos in self.records:
+            if topic not in self.pubs:
+                self.pubs[topic] = self.create_publisher(message_class(tname), topic, qos_from_yaml(qos))
+        self.done = threading.Event()
+        self.published = 0
+        self.thread = threading.Thread(target=self.play, daemon=True)
+        self.get_logger().info(f"{self.file}: {len(self.records)} messages on {len(self.pubs)} topics")
+        self.thread.start()
+
+    def play(self):
+        time.sleep(0.5)   # let subscribers match
+        while rclpy.ok():
+            if not self.records:
+                break
+            t0_log = self.records[0][3]
+            t0 = time.monotonic()
+            for topic, _, data, log_ns, _ in self.records:
+                if self.rate > 0:
+                    due = t0 + (log_ns - t0_log) / 1e9 / self.rate
+                    delay = due - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                if not rclpy.ok():
+                    return
+                self.pubs[topic].publish(data)   # serialized bytes, as recorded
+                self.published += 1
+            if not self.loop:
+                break
+        self.get_logger().info(f"replayed {self.published} messages")
+        self.done.set()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = Replayer()
+        while rclpy.ok() and not (node.done.is_set() and node.exit_when_done):
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if node.done.is_set():
+            time.sleep(0.5)   # let late-joining latched subscribers drain
+    except LogError as exc:
+        print(f"replayer: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,117 @@
+"""Figures and a summary of one run, read only from its MCAP log."""
+from __future__ import annotations
+
+import glob
+import json
+import os
+
+import numpy as np
+
+from orbit_opt import plots
+from orbit_opt.elements import classical_to_mee
+
+from . import common
+from .convert import result_to_dict
+from .runlog import LogError, read_messages
+
+
+def load_run(path: str) -> dict:
+    conv, result, trajs, catalog = [], None, [], None
+    for topic, _, msg, log_ns, _ in read_messages(path):
+        if topic == f"{common.NS}/convergence":
+            conv.append(msg)
+        elif topic == f"{common.NS}/result":
+            result = msg
+        elif topic == f"{common.NS}/trajectory":
+            trajs.append(msg)
+        elif topic == f"{common.NS}/problems":
+            catalog = msg
+    if result is None and not conv:
+        raise LogError(f"{path}: no orbit_opt run in this log")
+    return dict(convergence=conv, result=result, trajectories=trajs, catalog=catalog)
+
+
+def _orbits(run, problem_name):
+    cat = run["catalog"]
+    if cat is None:
+        return []
+    for p in cat.problems:
+        if p.name == problem_name:
+            out = []
+            for label, o in (("initial orbit", p.initial_orbit), ("final orbit", p.final_orbit)):
+                mee = classical_to_mee(o.a_km / p.du_km, o.e, np.radians(o.i_deg),
+                                       np.radians(o.raan_deg), np.radians(o.argp_deg), 0.0)
+                out.append((label, plots.orbit_points(mee, p.du_km)))
+            return out
+    return []
+
+
+def report(path: str, out_dir: str) -> dict:
+    run = load_run(path)
+    os.makedirs(out_dir, exist_ok=True)
+    files = {}
+    conv = run["convergence"]
+    r = run["result"]
+    title = f"{r.problem if r else ''} run {r.run_id if r else conv[0].run_id}"
+    if conv:
+        p = os.path.join(out_dir, "convergence.png")
+        plots.convergence(p, np.arange(len(conv)), np.array([c.best_j_mod for c in conv]),
+                          np.array([c.median_j_mod for c in conv]), title)
+        files["convergence"] = p
+    traj = r.trajectory if (r is not None and len(r.trajectory.t_s)) else (
+        run["trajectories"][-1] if run["trajectories"] else None)
+    if traj is not None and len(traj.t_s):
+        t = np.asarray(traj.t_s)
+        files.update(plots.trajectory_figures(
+            out_dir, "", t, np.asarray(traj.states).reshape(len(t), traj.state_dim),
+            np.asarray(traj.position_km).reshape(len(t), 3), np.asarray(traj.switching_function),
+            np.asarray(traj.alpha_rad), np.asarray(traj.beta_rad), np.asarray(traj.throttle),
+            _orbits(run, traj.problem), title))
+    summary = result_to_dict(r) if r is not None else {"run_id": conv[-1].run_id,
+                                                       "status": "incomplete"}
+    summary["arcs"] = ([{"type": "powered" if a.type == 1 else "coast", "t_start_s": a.t_start_s,
+                         "t_end_s": a.t_end_s} for a in traj.arcs] if traj is not None else [])
+    summary["generations_logged"] = len(conv)
+    summary["log"] = os.path.abspath(path)
+    summary["figures"] = {k: os.path.basename(v) for k, v in files.items()}
+    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=2, sort_keys=True)
+    with open(os.path.join(out_dir, "summary.md"), "w") as fh:
+        fh.write(markdown(summary))
+    return summary
+
+
+def markdown(s: dict) -> str:
+    lines = [f"# Run {s.get('run_id', '')}: {s.get('problem', '')}", "",
+             f"- status: {s.get('status')}" + (f" ({s['error']})" if s.get("error") else "")]
+    if s.get("parameters"):
+        lines += [f"- t_f: {s['tf_s']:.1f} s", f"- x7f: {s['x7f']:.5f}",
+                  f"- J_mod: {s['J_mod']:.3e}", f"- H_f: {s['H_f']:.3e}",
+                  f"- powered arcs: {s['powered_arcs']}",
+                  f"- evaluations: {s['evaluations']} in {s['generations']} generations, "
+                  f"wall time {s['wall_time_s']:.1f} s", "", "| residual | value |", "|---|---|"]
+        lines += [f"| {k} | {v:.3e} |" for k, v in s["residuals"].items()]
+        lines += ["", "| arc | start [s] | end [s] |", "|---|---|---|"]
+        lines += [f"| {a['type']} | {a['t_start_s']:.1f} | {a['t_end_s']:.1f} |" for a in s["arcs"]]
+        lines += ["", "| parameter | value |", "|---|---|"]
+        lines += [f"| {k} | {v:.12g} |" for k, v in s["parameters"].items()]
+    lines += ["", *[f"![{k}]({v})" for k, v in s.get("figures", {}).items()], ""]
+    return "\n".join(lines)
+
+
+def list_runs(directory: str) -> list[dict]:
+    rows = []
+    for path in sorted(glob.glob(os.path.join(directory, "*.mcap")), key=os.path.getmtime):
+        try:
+            run = load_run(path)
+        except LogError as exc:
+            rows.append({"file": os.path.basename(path), "log_error": str(exc)})
+            continue
+        r = run["result"]
+        row = {"file": os.path.basename(path), "messages_convergence": len(run["convergence"])}
+        if r is not None:
+            row.update(result_to_dict(r))
+            row.pop("residuals")
+            row.pop("parameters")
+        rows.append(row)
+    return rows
