@@ -22,7 +22,7 @@ def main():
     ap.add_argument("problem", nargs="?", default="paper000-global")
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--processes", type=int, default=os.cpu_count())
-    ap.add_argument("--candidates", type=int, default=8)
+    ap.add_argument("--candidates", type=int, default=None)
     ap.add_argument("--save", action="store_true")
     args = ap.parse_args()
     p = catalogue.builtin(args.problem).with_overrides(args.set)

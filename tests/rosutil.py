@@ -72,7 +72,7 @@ def wait_until(pred, timeout=30.0, step=0.1):
 
 
 SHORT = ["de.population=16", "de.max_generations=4", "de.seed=11",
-         "refinement.nelder_mead_max_iterations=10"]
+         "refinement.nelder_mead_max_iterations=10", "refinement.candidates=2"]
 
 
 class Graph:

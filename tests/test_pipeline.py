@@ -20,7 +20,8 @@ from rosutil import SHORT
 def graph(tmp_path_factory):
     g = rosutil.Graph(tmp_path_factory.mktemp("pipeline"))
     g.start("problem_server", "problem_server")
-    g.start("de_manager", "de_manager", "-p", "batch_timeout_s:=4.0", "-p", "max_population:=400")
+    g.start("de_manager", "de_manager", "-p", "batch_timeout_s:=4.0", "-p", "max_population:=400",
+            "-p", "candidate_refine_timeout_s:=30.0")
     g.start("refiner", "refiner")
     g.start_evaluator("evaluator_1")
     g.start_evaluator("evaluator_2")
@@ -134,7 +135,8 @@ def test_unknown_run_id(graph):
 
 
 def test_cancel_stops_a_run(graph):
-    resp = graph.request("de.population=16", "de.max_generations=100000", "de.seed=3")
+    resp = graph.request("de.population=16", "de.max_generations=100000", "de.seed=3",
+                         "refinement.candidates=1")
     assert resp.accepted
     assert rosutil.wait_until(lambda: graph.status(resp.run_id).runs[0].generation >= 2, 120)
     c = graph.call(S.CancelRun, "/orbit_opt/cancel", S.CancelRun.Request(run_id=resp.run_id))

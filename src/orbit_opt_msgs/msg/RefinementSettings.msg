@@ -2,3 +2,4 @@ bool enabled
 uint32 nelder_mead_max_iterations
 float64 shooting_tolerance       # residual norm target of the shooting polish
 float64 integration_tolerance
+uint32 candidates                # distinct DE individuals polished per restart

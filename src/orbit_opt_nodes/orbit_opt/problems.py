@@ -60,7 +60,10 @@ class DESettings:
 @dataclass
 class RefinementSettings:
     enabled: bool = True
-    nelder_mead_max_iterations: int = 2000
+    nelder_mead_max_iterations: int = 1500
+    # distinct DE individuals polished per restart: extremals were found from the 4th-40th best
+    # of a converged population, rarely from its best (the best sits in a local basin)
+    candidates: int = 24
     shooting_tolerance: float = 1e-10
     integration_tolerance: float = 1e-13
 
@@ -296,3 +299,8 @@ def validate(p: Problem) -> None:
         if not 1e-16 <= t <= 1e-4:
             raise ProblemError(f"{where}: must be in [1e-16, 1e-4], got {t}")
     _num(p.refinement.shooting_tolerance, "refinement.shooting_tolerance", positive=True)
+    if not (isinstance(p.refinement.candidates, int) and 1 <= p.refinement.candidates <= 1000):
+        raise ProblemError("refinement.candidates: must be an integer in [1, 1000]")
+    if not (isinstance(p.refinement.nelder_mead_max_iterations, int)
+            and 0 <= p.refinement.nelder_mead_max_iterations <= 1_000_000):
+        raise ProblemError("refinement.nelder_mead_max_iterations: must be in [0, 1e6]")

@@ -39,8 +39,13 @@ def normalise_costate(chi) -> np.ndarray:
 
 class Refiner:
     def __init__(self, problem: Problem, tol: float | None = None):
+        # refinement always judges the unit-norm costate (a true extremal), whatever the DE used
+        if not problem.unit_costate:
+            problem = problem.copy()
+            problem.unit_costate = True
         self.problem = problem
         self.ev = TransferEvaluator(problem, tol=tol or problem.refinement.integration_tolerance)
+        self.free = [i for i, c in enumerate(problem.constrained_final) if not c]
         self.lo = np.array(problem.lower)
         self.hi = np.array(problem.upper)
         self.span = self.hi - self.lo
@@ -66,27 +71,95 @@ class Refiner:
         return self._to_chi(res.x), int(res.nfev)
 
     def shooting_residuals(self, chi) -> np.ndarray:
+        """[psi, free-element costates at t_f, S(0), |lambda_0| - 1].
+
+        H is constant, H = H(0) = -u_max throttle(0) S(0) (lambda6_0 = 0), so H_f = 0 holds
+        iff the transfer starts on a coast or exactly at a switch. An initial coast only shifts
+        x6_0 and t_f (the costates are constant on it), so S(0) = 0 picks the representative
+        with a zero-length initial coast: it states H_f = 0 smoothly and removes the shift
+        degeneracy, where the H_f row itself has a kink at S(0) = 0 that stalls Newton steps.
+        """
         e = self.ev.evaluate(chi)
         norm = np.linalg.norm(np.asarray(chi[:6], float)) - 1.0
         if e.status not in (Status.OK, Status.LAMBDA7F_NONNEGATIVE):
             return np.full(self.ev.n_residuals + 1, J_PENALTY)
-        return np.r_[e.residuals, norm]
+        s0 = self.ev.prop.switching(self.ev.initial_state(chi))
+        return np.r_[e.residuals[:-1], s0, norm]
 
-    def shoot(self, chi0, tol: float) -> tuple[np.ndarray, int]:
-        """Levenberg-Marquardt on the square shooting system; kept only if chi stays in bounds.
+    def scaled_residuals(self, chi, scale: float) -> np.ndarray:
+        """Shooting residuals with the free-element costates (lambda6_f) weighted by `scale`.
 
-        LM (MINPACK) converged where the bounded trust-region variant stalled on this
-        problem's kinks (arc structure changes); t_f is scaled by 1000 s.
+        With the paper's unnormalised eq. (31), DE drives the costate norm n down, which
+        weights lambda6_f by n (the costate-scale loophole). scale = n reproduces that point's
+        residual; scale = 1 is the true TPBVP. Continuation in scale is the homotopy from the
+        DE's feasible transfer to the extremal.
         """
-        chi0 = normalise_costate(chi0)
+        r = self.shooting_residuals(chi).copy()
+        n_psi = sum(self.problem.constrained_final)
+        r[n_psi:n_psi + len(self.free)] *= scale
+        return r
+
+    def scale_continuation(self, chi0, max_steps: int = 40, accept: float = 1e-6):
+        """From a DE point (any costate norm) to scale 1; returns (chi, scale reached, nfev)."""
+        s = float(np.clip(np.linalg.norm(np.asarray(chi0[:6], float)), 1e-6, 1.0))
+        chi = normalise_costate(chi0)
         x_scale = np.r_[np.ones(7), 1000.0]
-        res = least_squares(self.shooting_residuals, chi0, method="lm", x_scale=x_scale,
-                            diff_step=1e-7, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
-        chi = normalise_costate(res.x)
-        chi[6] = (chi[6] + np.pi) % (2 * np.pi) - np.pi     # x6_0 is an angle
-        if np.any(chi < self.lo) or np.any(chi > self.hi):
-            return chi0, int(res.nfev)
-        return chi, int(res.nfev)
+        nfev = 0
+        step = 2.0
+        reached = None
+        for _ in range(max_steps):
+            target = 1.0 if reached is not None and reached * step >= 1.0 else (
+                s if reached is None else min(1.0, reached * step))
+            res = least_squares(lambda c: self.scaled_residuals(c, target), chi, method="lm",
+                                x_scale=x_scale, diff_step=1e-7, xtol=1e-15, ftol=1e-15,
+                                gtol=1e-15, max_nfev=400)
+            nfev += int(res.nfev)
+            ok = np.linalg.norm(res.fun) <= accept and np.all(res.x[6:] == res.x[6:])
+            cand = normalise_costate(res.x)
+            cand[6] = (cand[6] + np.pi) % (2 * np.pi) - np.pi
+            if ok and np.all(cand >= self.lo) and np.all(cand <= self.hi):
+                chi, reached = cand, target
+                if target >= 1.0:
+                    break
+                step = min(step * 1.5, 4.0)
+            else:
+                if reached is None:
+                    break
+                step = 1.0 + (step - 1.0) / 2.0
+                if step < 1.01:
+                    break
+        return chi, reached, nfev
+
+    def shoot(self, chi0, tol: float, rounds: int = 6) -> tuple[np.ndarray, int]:
+        """Square shooting system solved by alternating trust-region (bounded) and
+        Levenberg-Marquardt least squares, while each round still improves.
+
+        Alternating helps at this problem's kinks (arc structure changes, zero-length arcs),
+        where one method's trust region collapses and the other's step still makes progress.
+        t_f is scaled by 1000 s. A point is kept only if it is better and inside the bounds.
+        """
+        chi = normalise_costate(chi0)
+        best = float(np.linalg.norm(self.shooting_residuals(chi)))
+        x_scale = np.r_[np.ones(7), 1000.0]
+        nfev = 0
+        for _ in range(rounds):
+            before = best
+            for method in ("trf", "lm"):
+                kw = dict(bounds=(self.lo, self.hi)) if method == "trf" else {}
+                res = least_squares(self.shooting_residuals, np.clip(chi, self.lo, self.hi),
+                                    method=method, x_scale=x_scale, diff_step=1e-8, xtol=1e-15,
+                                    ftol=1e-15, gtol=1e-15, max_nfev=300, **kw)
+                nfev += int(res.nfev)
+                cand = normalise_costate(res.x)
+                cand[6] = (cand[6] + np.pi) % (2 * np.pi) - np.pi     # x6_0 is an angle
+                val = float(np.linalg.norm(self.shooting_residuals(cand)))
+                if val < best and np.all(cand >= self.lo) and np.all(cand <= self.hi):
+                    chi, best = cand, val
+                if best <= tol:
+                    return chi, nfev
+            if not best < 0.9 * before:
+                break
+        return chi, nfev
 
     def refine(self, chi0, *, nelder_mead_iterations: int | None = None,
                shooting_tolerance: float | None = None) -> RefineResult:

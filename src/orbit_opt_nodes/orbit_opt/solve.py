@@ -32,7 +32,7 @@ class CampaignResult:
     refined: list = field(default_factory=list)   # (restart, chi, Evaluation) of every polish
 
 
-def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-3) -> list:
+def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2) -> list:
     """Up to k best individuals, each at least min_dist (bound-normalised) from the others."""
     span = np.ptp(gen.population, axis=0) + 1e-300
     order = np.argsort(gen.costs)
@@ -50,7 +50,7 @@ def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-3) -> list
 
 class Campaign:
     def __init__(self, problem: Problem, batch: Callable | None = None,
-                 refine: Callable | None = None, *, candidates_per_run: int = 3,
+                 refine: Callable | None = None, *, candidates_per_run: int | None = None,
                  refine_many: Callable | None = None,
                  on_generation: Callable | None = None, should_stop: Callable | None = None,
                  log: Callable | None = None):
@@ -59,15 +59,14 @@ class Campaign:
             ev = TransferEvaluator(problem)
             batch = lambda rows: ev.batch(rows)[0]   # noqa: E731
         self.batch = batch
-        if refine is None and problem.refinement.enabled:
-            refiner = Refiner(problem)
-            refine = refiner.refine
+        if refine is None and refine_many is None and problem.refinement.enabled:
+            refine = Refiner(problem).refine
         self.refine = refine
         # refine_many(list of chi) -> list of RefineResult, e.g. a process pool's map
         self.refine_many = refine_many or (lambda chis: [self.refine(c) for c in chis])
         self.tolerance = problem.refinement.shooting_tolerance * 100
         self.final_ev = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance)
-        self.k = candidates_per_run
+        self.k = candidates_per_run or problem.refinement.candidates
         self.on_generation = on_generation or (lambda restart, gen: None)
         self.should_stop = should_stop or (lambda: False)
         self.log = log or (lambda msg: None)
@@ -100,7 +99,7 @@ class Campaign:
             self.log(f"restart {restart}: DE stopped at generation {gen.index} "
                      f"({gen.stop_reason or 'cancelled'}), best J_mod {gen.best_cost:.3e}")
             cands = distinct_candidates(gen, 1 if cancelled else self.k)
-            if self.refine is not None and not cancelled:
+            if p.refinement.enabled and not cancelled:
                 cands = [r.chi for r in self.refine_many(cands)]
             for chi in cands:
                 e = self.final_ev.evaluate(chi)

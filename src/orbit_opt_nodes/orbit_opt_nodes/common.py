@@ -10,6 +10,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 NS = "/orbit_opt"
 EVALUATOR_PREFIX = f"{NS}/evaluators/"
 EVALUATE_SERVICE = "evaluate_batch"
+REFINE_SERVICE = "refine"
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -22,8 +23,8 @@ def problem_key(problem_json: str) -> str:
     return hashlib.sha256(problem_json.encode()).hexdigest()[:16]
 
 
-def evaluator_service(name: str) -> str:
-    return f"{EVALUATOR_PREFIX}{name}/{EVALUATE_SERVICE}"
+def evaluator_service(name: str, suffix: str = EVALUATE_SERVICE) -> str:
+    return f"{EVALUATOR_PREFIX}{name}/{suffix}"
 
 
 def spin_node(make_node, args=None, threads: int = 1) -> None:

@@ -64,6 +64,7 @@ class DEManager(Node):
         self.max_evaluations = int(dp("max_evaluations", 50_000_000).value)
         self.max_queue = int(dp("max_queue", 100).value)
         self.refine_timeout_s = float(dp("refine_timeout_s", 1800.0).value)
+        self.candidate_timeout_s = float(dp("candidate_refine_timeout_s", 600.0).value)
         self.cbg = ReentrantCallbackGroup()
         self.dispatcher = Dispatcher(self, self.cbg,
                                      timeout_s=float(dp("batch_timeout_s", 60.0).value),
@@ -253,14 +254,19 @@ class DEManager(Node):
 
         evals_before = [0]
 
-        def refine(chi):
+        def refine_many(chis):
             run.state = "refining"
             try:
-                return self.refine_remote(run, chi)
+                reqs = [S.Refine.Request(run_id=run.run_id, problem=run.problem_msg,
+                                         parameters=convert.as_float_list(c)) for c in chis]
+                resps = self.dispatcher.map_refine(
+                    reqs, timeout_s=self.candidate_timeout_s, cancelled=run.cancel.is_set,
+                    on_wait=lambda w: setattr(run, "state", "waiting_for_evaluators" if w else "refining"))
+                return [RefineResult(np.asarray(r.result.parameters, float), None) for r in resps]
             finally:
                 run.state = "running"
 
-        campaign = Campaign(p, batch=batch, refine=refine if p.refinement.enabled else None,
+        campaign = Campaign(p, batch=batch, refine_many=refine_many,
                             on_generation=on_generation, should_stop=run.cancel.is_set,
                             log=lambda m: self.get_logger().info(f"run {run.run_id}: {m}"))
         try:
@@ -275,6 +281,18 @@ class DEManager(Node):
             self.finish(run, R.STATUS_CANCELLED, "cancelled")
             return
         ev = campaign.final_ev
+        if p.refinement.enabled and res.chi is not None:
+            # final polish of the archive's best by the refiner node, which publishes it
+            run.state = "refining"
+            try:
+                polished = self.refine_remote(run, res.chi)
+            except Cancelled:
+                self.finish(run, R.STATUS_CANCELLED, "cancelled")
+                return
+            if polished.evaluation.j_mod < res.evaluation.j_mod:
+                res.chi, res.evaluation = polished.chi, polished.evaluation
+                if res.status == "not_converged" and res.archive.add(polished.chi, polished.evaluation):
+                    res.status = "converged"
         traj = convert.trajectory_to_msg(sample(ev, res.chi), run.run_id, p.name,
                                          convert.stamp_now(self))
         status = R.STATUS_SUCCESS if res.status == "converged" else R.STATUS_NOT_CONVERGED

@@ -28,6 +28,10 @@ class BatchRejected(Exception):
     """An evaluator refused the batch as invalid (not a fault: re-sending would not help)."""
 
 
+def _evaluator_of(service: str) -> str:
+    return service.rsplit("/", 1)[0]
+
+
 class Dispatcher:
     def __init__(self, node, callback_group, timeout_s: float = 60.0, chunks_per_evaluator: int = 1):
         self.node = node
@@ -43,20 +47,79 @@ class Dispatcher:
         self.suspect_s = 10.0 * timeout_s
         self._suspect = {}
 
-    def live_evaluators(self) -> list[str]:
+    def _trusted(self, live: list[str]) -> list[str]:
+        now = time.time()
+        ok = [s for s in live if now - self._suspect.get(_evaluator_of(s), -1e18) > self.suspect_s]
+        return ok or live
+
+    def live_evaluators(self, suffix: str = common.EVALUATE_SERVICE) -> list[str]:
         names = []
         for name, _types in self.node.get_service_names_and_types():
-            if name.startswith(common.EVALUATOR_PREFIX) and name.endswith("/" + common.EVALUATE_SERVICE):
+            if name.startswith(common.EVALUATOR_PREFIX) and name.endswith("/" + suffix):
                 names.append(name)
         return sorted(names)
 
-    def _client(self, service: str):
+    def _client(self, service: str, srv_type=S.EvaluateBatch):
         with self._lock:
             c = self._clients.get(service)
             if c is None:
-                c = self.node.create_client(S.EvaluateBatch, service, callback_group=self.cbg)
+                c = self.node.create_client(srv_type, service, callback_group=self.cbg)
                 self._clients[service] = c
             return c
+
+    def map_refine(self, requests: list, *, timeout_s: float, cancelled=lambda: False,
+                   on_wait=lambda waiting: None) -> list:
+        """Send each Refine request to an idle evaluator's refine service; gather responses.
+
+        Same fault handling as batches: a job whose evaluator vanished, failed or timed out
+        goes to another one. Each job's answer depends on its request only.
+        """
+        out = [None] * len(requests)
+        todo = list(range(len(requests)))
+        inflight = {}
+        waiting = False
+        while todo or inflight:
+            if cancelled():
+                for fut, *_ in inflight.values():
+                    fut.cancel()
+                raise Cancelled()
+            live = self._trusted(self.live_evaluators(common.REFINE_SERVICE))
+            if not live and not inflight:
+                if not waiting:
+                    waiting = True
+                    on_wait(True)
+                time.sleep(0.2)
+                continue
+            if waiting:
+                waiting = False
+                on_wait(False)
+            busy = {svc for _, svc, _ in inflight.values()}
+            for svc in [s for s in live if s not in busy]:
+                if not todo:
+                    break
+                k = todo.pop(0)
+                fut = self._client(svc, S.Refine).call_async(requests[k])
+                inflight[k] = (fut, svc, time.time())
+            now = time.time()
+            for k in list(inflight):
+                fut, svc, t_sent = inflight[k]
+                if fut.done():
+                    del inflight[k]
+                    resp = fut.result() if fut.exception() is None else None
+                    if resp is not None and resp.ok:
+                        out[k] = resp
+                    elif resp is not None:
+                        raise BatchRejected(resp.error)
+                    else:
+                        todo.append(k)
+                elif now - t_sent > timeout_s or svc not in live:
+                    self._suspect[_evaluator_of(svc)] = now
+                    fut.cancel()
+                    del inflight[k]
+                    self.redispatched += 1
+                    todo.append(k)
+            time.sleep(0.005)
+        return out
 
     def evaluate(self, problem_msg, rows: np.ndarray, *, run_id: str, generation: int,
                  cancelled=lambda: False, on_wait=lambda waiting: None) -> np.ndarray:
@@ -71,10 +134,7 @@ class Dispatcher:
                 for fut, *_ in inflight.values():
                     fut.cancel()
                 raise Cancelled()
-            live = self.live_evaluators()
-            trusted = [s for s in live if time.time() - self._suspect.get(s, -1e18) > self.suspect_s]
-            if trusted:
-                live = trusted
+            live = self._trusted(self.live_evaluators())
             if not todo and not inflight and np.isnan(costs).any():
                 n_chunks = max(1, min(m, len(live) * self.chunks_per_evaluator or 1))
                 todo = [idx for idx in np.array_split(np.flatnonzero(np.isnan(costs)), n_chunks)
@@ -109,7 +169,7 @@ class Dispatcher:
                     del inflight[key]
                     resp = fut.result() if fut.exception() is None else None
                     if resp is not None and resp.ok and list(resp.results.indices) == list(idx):
-                        self._suspect.pop(svc, None)
+                        self._suspect.pop(_evaluator_of(svc), None)
                         costs[idx] = np.asarray(resp.results.j_mod, float)
                     elif resp is not None and not resp.ok:
                         raise BatchRejected(resp.error)
@@ -117,7 +177,7 @@ class Dispatcher:
                         self.redispatched += 1
                         todo.append(idx)
                 elif now - t_sent > self.timeout_s or svc not in live:
-                    self._suspect[svc] = now
+                    self._suspect[_evaluator_of(svc)] = now
                     fut.cancel()
                     del inflight[key]
                     self.redispatched += 1

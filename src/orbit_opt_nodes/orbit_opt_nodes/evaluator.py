@@ -15,6 +15,7 @@ from rclpy.node import Node
 
 from orbit_opt.cost import TransferEvaluator
 from orbit_opt.problems import PARAMETER_NAMES, ProblemError
+from orbit_opt.refine import Refiner
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
@@ -31,6 +32,11 @@ class Evaluator(Node):
         self.delay_s = float(self.declare_parameter("delay_s", 0.0).value)  # for fault tests
         self.srv = self.create_service(S.EvaluateBatch, common.evaluator_service(self.get_name()),
                                        self.on_batch)
+        # candidate polishing is spread over the evaluators as well (the refiner node does the
+        # final polish and publishes the trajectory)
+        self.refiners: OrderedDict = OrderedDict()
+        self.create_service(S.Refine, common.evaluator_service(self.get_name(), common.REFINE_SERVICE),
+                            self.on_refine)
         self.get_logger().info(f"serving {common.evaluator_service(self.get_name())}")
 
     def _evaluator(self, problem_msg) -> TransferEvaluator:
@@ -73,6 +79,34 @@ class Evaluator(Node):
             evaluator=self.get_name(), indices=list(b.indices), j_mod=convert.as_float_list(J),
             n_residuals=R.shape[1], residuals=convert.as_float_list(np.nan_to_num(R, nan=1e300)),
             status=[int(s) for s in St], compute_s=time.time() - t0)
+        return resp
+
+
+    def on_refine(self, req, resp):
+        t0 = time.time()
+        try:
+            p = convert.problem_from_msg(req.problem)
+            chi = np.asarray(req.parameters, float)
+            if chi.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(chi)):
+                raise ProblemError(f"parameters: expected {len(PARAMETER_NAMES)} finite values")
+            key = common.problem_key(p.to_json())
+            ref = self.refiners.get(key)
+            if ref is None:
+                ref = self.refiners[key] = Refiner(p)
+                while len(self.refiners) > 2:
+                    self.refiners.popitem(last=False)
+            r = ref.refine(chi)
+        except ProblemError as exc:
+            resp.ok, resp.error = False, str(exc)
+            return resp
+        except Exception as exc:
+            resp.ok, resp.error = False, f"refinement failed: {exc}"
+            return resp
+        resp.ok = True
+        resp.result = convert.evaluation_to_result(
+            r.evaluation, r.chi, ref.ev.residual_names, run_id=req.run_id, problem=p.name,
+            status=0 if r.evaluation.status == 0 else 1,
+            evaluations=sum(n for _, _, n in r.stages), wall_time_s=time.time() - t0)
         return resp
 
 

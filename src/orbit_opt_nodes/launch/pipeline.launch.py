@@ -1,0 +1,32 @@
+"""ros2 launch orbit_opt_nodes pipeline.launch.py evaluators:=4 record:=true output_dir:=runs
+
+For users with a full ROS 2 install (launch is not on PyPI; `orbit-opt up` does the same
+without it)."""
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _evaluators(context):
+    n = int(LaunchConfiguration("evaluators").perform(context))
+    return [Node(package="orbit_opt_nodes", executable="evaluator", name=f"evaluator_{k}",
+                 output="screen") for k in range(1, n + 1)]
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument("evaluators", default_value="2"),
+        DeclareLaunchArgument("record", default_value="true"),
+        DeclareLaunchArgument("output_dir", default_value="runs"),
+        DeclareLaunchArgument("batch_timeout_s", default_value="60.0"),
+        Node(package="orbit_opt_nodes", executable="problem_server", output="screen"),
+        Node(package="orbit_opt_nodes", executable="de_manager", output="screen",
+             parameters=[{"batch_timeout_s": LaunchConfiguration("batch_timeout_s")}]),
+        Node(package="orbit_opt_nodes", executable="refiner", output="screen"),
+        Node(package="orbit_opt_nodes", executable="recorder", output="screen",
+             parameters=[{"output_dir": LaunchConfiguration("output_dir")}],
+             condition=IfCondition(LaunchConfiguration("record"))),
+        OpaqueFunction(function=_evaluators),
+    ])
