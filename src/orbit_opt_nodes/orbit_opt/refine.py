@@ -84,7 +84,13 @@ class Refiner:
         if e.status not in (Status.OK, Status.LAMBDA7F_NONNEGATIVE):
             return np.full(self.ev.n_residuals + 1, J_PENALTY)
         s0 = self.ev.prop.switching(self.ev.initial_state(chi))
-        return np.r_[e.residuals[:-1], s0, norm]
+        r = np.r_[e.residuals[:-1], s0, norm]
+        if e.arcs and not e.arcs[-1][0] and self.free and e.y_f is not None:
+            # Ending on a coast, H = 0 makes lambda6_f = 0 automatic and t_f degenerate
+            # (stretching the final coast changes nothing); S(t_f) = 0 picks the
+            # representative with a zero-length final coast and keeps the system square.
+            r[sum(self.problem.constrained_final)] = self.ev.prop.switching(e.y_f)
+        return r
 
     def scaled_residuals(self, chi, scale: float) -> np.ndarray:
         """Shooting residuals with the free-element costates (lambda6_f) weighted by `scale`.
