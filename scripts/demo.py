@@ -22,7 +22,9 @@ PAPER = {"paper000-global": {"tf_s": 29729.0, "x7f": 0.179, "H_f": "o(1e-11)"},
 
 def main(argv):
     problem = os.environ.get("DEMO_PROBLEM", "paper000-global")
-    overrides = [a for a in os.environ.get("DEMO_SET", "").split() if a] + argv
+    # default budget: the paper's DE (N = 100, F = 0.8, CR = 0.7, seed 1) for its 3000
+    # generations without the stagnation stop, then the campaign's polishing of 34 candidates
+    overrides = (os.environ.get("DEMO_SET") or "de.stagnation_window=3000").split() + argv
     runs = os.path.join(ROOT, "runs")
     os.makedirs(runs, exist_ok=True)
     env = dict(os.environ)

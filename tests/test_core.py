@@ -187,3 +187,20 @@ def test_archive_keeps_distinct_converged_solutions():
     assert not a.add(np.zeros(8), ev(0.2, 4, j=1e-3))      # not converged
     assert not a.add(np.zeros(8), ev(0.2, 4, status=Status.MASS_FLOOR))
     assert [e.evaluation.x7f for e in a.entries] == [0.17, 0.12]
+
+
+def test_candidates_are_distinct_and_spread_over_ranks():
+    from orbit_opt.de import Generation
+    from orbit_opt.solve import distinct_candidates
+    rng = np.random.default_rng(1)
+    pop = rng.random((50, 8))
+    pop[10] = pop[3] + 1e-6          # a near-duplicate of a better individual
+    costs = np.linspace(0.1, 1.0, 50)
+    costs[49] = J_PENALTY            # penalised individuals are never polished
+    g = Generation(5, pop, costs, 0, 0)
+    c = distinct_candidates(g, 5)
+    assert len(c) == 5
+    picked = [int(np.argmin(np.abs(pop - x).sum(1))) for x in c]
+    assert picked[0] == 0 and 10 not in picked and 49 not in picked
+    assert picked == sorted(picked) and picked[-1] >= 45
+    assert len(distinct_candidates(g, 100)) == 48

@@ -64,26 +64,3 @@ def mee_rhs_cfunc():
     _enable_disk_cache()
     s = mee_indirect.system()
     return hy.cfunc(s.rhs, s.x + s.lam)
-
-
-@lru_cache(maxsize=None)
-def mee_smoothed_integrator(tol: float, mass_floor: float, p_floor: float):
-    """Template integrator of the smoothed system (par[2] = eps); guards as events."""
-    _enable_disk_cache()
-    s = mee_indirect.smoothed_system()
-    base = mee_indirect.system()
-    events = [
-        hy.t_event(base.x[6] - mass_floor, direction=hy.event_direction.negative),
-        hy.t_event(base.x[0] - p_floor, direction=hy.event_direction.negative),
-    ]
-    return hy.taylor_adaptive(list(zip(base.x + base.lam, s.rhs)), [1.0] * 14,
-                              pars=[0.0, 1.0, 1.0], tol=tol, t_events=events)
-
-
-@lru_cache(maxsize=None)
-def mee_smoothed_diagnostics():
-    """cfunc of [H_reg, S, u] over vars x1..x7, l1..l7 (pars u_max, c, eps)."""
-    _enable_disk_cache()
-    s = mee_indirect.smoothed_system()
-    base = mee_indirect.system()
-    return hy.cfunc([s.hamiltonian_reg, s.switching_function, s.throttle], base.x + base.lam)

@@ -61,9 +61,8 @@ class DESettings:
 class RefinementSettings:
     enabled: bool = True
     nelder_mead_max_iterations: int = 1500
-    # distinct DE individuals polished per restart: extremals were found from the 4th-40th best
-    # of a converged population, rarely from its best (the best sits in a local basin)
-    candidates: int = 24
+    # distinct DE individuals polished per restart, spread over the population's rank order
+    candidates: int = 34
     shooting_tolerance: float = 1e-10
     integration_tolerance: float = 1e-13
 

@@ -33,19 +33,25 @@ class CampaignResult:
 
 
 def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2) -> list:
-    """Up to k best individuals, each at least min_dist (bound-normalised) from the others."""
+    """k distinct individuals spread evenly over the rank order of the final population.
+
+    Distinct: at least min_dist apart (bound-normalised) from every better one kept. Spread
+    rather than top-k, because extremals were found from the 30th-50th best individuals of a
+    converged population, whose best sits in a local basin.
+    """
     span = np.ptp(gen.population, axis=0) + 1e-300
     order = np.argsort(gen.costs)
-    picked = []
+    distinct = []
     for i in order:
-        if not np.isfinite(gen.costs[i]):
+        if not np.isfinite(gen.costs[i]) or gen.costs[i] >= 1e3:
             break
         x = gen.population[i]
-        if all(np.max(np.abs((x - gen.population[j]) / span)) > min_dist for j in picked):
-            picked.append(i)
-        if len(picked) >= k:
-            break
-    return [gen.population[i].copy() for i in picked]
+        if all(np.max(np.abs((x - gen.population[j]) / span)) > min_dist for j in distinct):
+            distinct.append(i)
+    if len(distinct) > k:
+        picks = np.unique(np.round(np.linspace(0, len(distinct) - 1, k)).astype(int))
+        distinct = [distinct[j] for j in picks]
+    return [gen.population[i].copy() for i in distinct]
 
 
 class Campaign:
