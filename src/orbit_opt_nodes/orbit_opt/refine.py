@@ -92,50 +92,6 @@ class Refiner:
             r[sum(self.problem.constrained_final)] = self.ev.prop.switching(e.y_f)
         return r
 
-    def scaled_residuals(self, chi, scale: float) -> np.ndarray:
-        """Shooting residuals with the free-element costates (lambda6_f) weighted by `scale`.
-
-        With the paper's unnormalised eq. (31), DE drives the costate norm n down, which
-        weights lambda6_f by n (the costate-scale loophole). scale = n reproduces that point's
-        residual; scale = 1 is the true TPBVP. Continuation in scale is the homotopy from the
-        DE's feasible transfer to the extremal.
-        """
-        r = self.shooting_residuals(chi).copy()
-        n_psi = sum(self.problem.constrained_final)
-        r[n_psi:n_psi + len(self.free)] *= scale
-        return r
-
-    def scale_continuation(self, chi0, max_steps: int = 40, accept: float = 1e-6):
-        """From a DE point (any costate norm) to scale 1; returns (chi, scale reached, nfev)."""
-        s = float(np.clip(np.linalg.norm(np.asarray(chi0[:6], float)), 1e-6, 1.0))
-        chi = normalise_costate(chi0)
-        x_scale = np.r_[np.ones(7), 1000.0]
-        nfev = 0
-        step = 2.0
-        reached = None
-        for _ in range(max_steps):
-            target = 1.0 if reached is not None and reached * step >= 1.0 else (
-                s if reached is None else min(1.0, reached * step))
-            res = least_squares(lambda c: self.scaled_residuals(c, target), chi, method="lm",
-                                x_scale=x_scale, diff_step=1e-7, xtol=1e-15, ftol=1e-15,
-                                gtol=1e-15, max_nfev=400)
-            nfev += int(res.nfev)
-            ok = np.linalg.norm(res.fun) <= accept and np.all(res.x[6:] == res.x[6:])
-            cand = normalise_costate(res.x)
-            cand[6] = (cand[6] + np.pi) % (2 * np.pi) - np.pi
-            if ok and np.all(cand >= self.lo) and np.all(cand <= self.hi):
-                chi, reached = cand, target
-                if target >= 1.0:
-                    break
-                step = min(step * 1.5, 4.0)
-            else:
-                if reached is None:
-                    break
-                step = 1.0 + (step - 1.0) / 2.0
-                if step < 1.01:
-                    break
-        return chi, reached, nfev
-
     def shoot(self, chi0, tol: float, rounds: int = 6) -> tuple[np.ndarray, int]:
         """Square shooting system solved by alternating trust-region (bounded) and
         Levenberg-Marquardt least squares, while each round still improves.
