@@ -120,7 +120,10 @@ def test_replay_reproduces_the_sequence(graph, recorded, tmp_path):
     results = []
     sub2 = graph.node.create_subscription(M.TransferResult, "/orbit_opt/result",
                                           lambda m: results.append(m), 10)
-    p = graph.start("replayer", "replayer", "-p", f"file:={path}", "-p", "rate:=0.0")
+    # matched subscribers per topic: the recorder and two of this test node's subscriptions
+    p = graph.start("replayer", "replayer", "-p", f"file:={path}", "-p", "rate:=0.0",
+                    "-p", "topics:=['/orbit_opt/convergence', '/orbit_opt/result']",
+                    "-p", "wait_for_subscribers:=3")
     end = time.time() + 30
     while time.time() < end and p.poll() is None:
         rclpy.spin_once(graph.node, timeout_sec=0.05)

@@ -1,6 +1,7 @@
 """replayer: republishes a run log's topics with their recorded relative timing.
 
-  replayer --ros-args -p file:=runs/X.mcap -p rate:=10.0 [-p topics:="['/orbit_opt/convergence']"] [-p loop:=true]
+  replayer --ros-args -p file:=runs/X.mcap -p rate:=10.0 [-p topics:="['/orbit_opt/convergence']"]
+           [-p loop:=true] [-p wait_for_subscribers:=1] [-p start_delay_s:=0.5]
 
 rate scales time (2.0 = twice as fast; 0 = as fast as possible). Each topic is published
 with its recorded type and QoS (latched topics stay latched).
@@ -27,6 +28,9 @@ class Replayer(Node):
         self.topics = [t for t in self.topics if t] or None
         self.loop = bool(self.declare_parameter("loop", False).value)
         self.exit_when_done = bool(self.declare_parameter("exit_when_done", True).value)
+        self.start_delay_s = float(self.declare_parameter("start_delay_s", 0.5).value)
+        # wait (up to 30 s) until every topic has this many matched subscribers before playing
+        self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 0).value)
         if not self.file:
             raise LogError("parameter 'file' is required (-p file:=runs/<run_id>.mcap)")
         if self.rate < 0:
@@ -44,7 +48,11 @@ class Replayer(Node):
         self.thread.start()
 
     def play(self):
-        time.sleep(0.5)   # let subscribers match
+        time.sleep(self.start_delay_s)   # let subscribers match
+        end = time.time() + 30.0
+        while self.wait_for_subscribers and time.time() < end and rclpy.ok() and any(
+                p.get_subscription_count() < self.wait_for_subscribers for p in self.pubs.values()):
+            time.sleep(0.05)
         while rclpy.ok():
             if not self.records:
                 break
