@@ -65,6 +65,10 @@ class RefinementSettings:
     candidates: int = 34
     shooting_tolerance: float = 1e-10
     integration_tolerance: float = 1e-13
+    # a refined point with unit-costate J_mod at or below this is an extremal (archive entry);
+    # the finite-difference shooting floors near 1e-8 on paper 000's transfer (Jacobian
+    # condition ~1e9), DE points sit at 1e-3 and above
+    accept_j_mod: float = 1e-6
 
 
 @dataclass
@@ -298,6 +302,7 @@ def validate(p: Problem) -> None:
         if not 1e-16 <= t <= 1e-4:
             raise ProblemError(f"{where}: must be in [1e-16, 1e-4], got {t}")
     _num(p.refinement.shooting_tolerance, "refinement.shooting_tolerance", positive=True)
+    _num(p.refinement.accept_j_mod, "refinement.accept_j_mod", positive=True)
     if not (isinstance(p.refinement.candidates, int) and 1 <= p.refinement.candidates <= 1000):
         raise ProblemError("refinement.candidates: must be an integer in [1, 1000]")
     if not (isinstance(p.refinement.nelder_mead_max_iterations, int)

@@ -70,7 +70,7 @@ class Campaign:
         self.refine = refine
         # refine_many(list of chi) -> list of RefineResult, e.g. a process pool's map
         self.refine_many = refine_many or (lambda chis: [self.refine(c) for c in chis])
-        self.tolerance = problem.refinement.shooting_tolerance * 100
+        self.tolerance = problem.refinement.accept_j_mod
         self.final_ev = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance)
         self.k = candidates_per_run or problem.refinement.candidates
         self.on_generation = on_generation or (lambda restart, gen: None)

@@ -142,6 +142,7 @@ def cmd_request(args) -> int:
             return 0
         t_end = time.time() + args.timeout if args.timeout else None
         next_poll = 0.0
+        last_line = None
         result = None
         interrupted = {"flag": False}
         signal.signal(signal.SIGINT, lambda *a: interrupted.__setitem__("flag", True))
@@ -162,10 +163,12 @@ def cmd_request(args) -> int:
                 g = c.call(S.GetResult, f"{common.NS}/get_result", S.GetResult.Request(run_id=run_id))
                 if g.found and g.runs and g.runs[0].state in ("done", "cancelled", "failed"):
                     result = g.result
-                elif g.found and g.runs and not sys.stderr.isatty() and conv is not None \
-                        and conv.generation % 50 == 0:
-                    print(f"  gen {conv.generation} best J_mod {conv.best_j_mod:.3e} "
-                          f"[{g.runs[0].state}]", file=sys.stderr, flush=True)
+                elif g.found and g.runs and not sys.stderr.isatty() and conv is not None:
+                    line = (conv.generation // 100, g.runs[0].state)
+                    if line != last_line:   # a log line per 100 generations or state change
+                        last_line = line
+                        print(f"  gen {conv.generation} best J_mod {conv.best_j_mod:.3e} "
+                              f"[{g.runs[0].state}]", file=sys.stderr, flush=True)
             if t_end and time.time() > t_end:
                 c.call(S.CancelRun, f"{common.NS}/cancel", S.CancelRun.Request(run_id=run_id))
                 print(f"\nrun {run_id}: timeout, cancelled", file=sys.stderr)

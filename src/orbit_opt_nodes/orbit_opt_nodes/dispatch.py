@@ -46,13 +46,35 @@ class Dispatcher:
         # skipped (while others are alive) until it has been quiet for `suspect_s`
         self.suspect_s = 10.0 * timeout_s
         self._suspect = {}
+        # graph queries are costly: refresh the evaluator list at most every `refresh_s`
+        self.refresh_s = 0.5
+        self._live = {}
+        # futures wake the dispatch loop instead of a busy poll
+        self._wake = threading.Event()
 
     def _trusted(self, live: list[str]) -> list[str]:
         now = time.time()
         ok = [s for s in live if now - self._suspect.get(_evaluator_of(s), -1e18) > self.suspect_s]
         return ok or live
 
-    def live_evaluators(self, suffix: str = common.EVALUATE_SERVICE) -> list[str]:
+    def live_evaluators(self, suffix: str = common.EVALUATE_SERVICE, fresh: bool = False) -> list[str]:
+        t, names = self._live.get(suffix, (-1e18, []))
+        if not fresh and names and time.time() - t < self.refresh_s:
+            return names
+        names = self._query(suffix)
+        self._live[suffix] = (time.time(), names)
+        return names
+
+    def _call(self, client, request):
+        fut = client.call_async(request)
+        fut.add_done_callback(lambda _f: self._wake.set())
+        return fut
+
+    def _wait(self, timeout=0.05):
+        self._wake.wait(timeout)
+        self._wake.clear()
+
+    def _query(self, suffix: str) -> list[str]:
         names = []
         for name, _types in self.node.get_service_names_and_types():
             if name.startswith(common.EVALUATOR_PREFIX) and name.endswith("/" + suffix):
@@ -98,7 +120,7 @@ class Dispatcher:
                 if not todo:
                     break
                 k = todo.pop(0)
-                fut = self._client(svc, S.Refine).call_async(requests[k])
+                fut = self._call(self._client(svc, S.Refine), requests[k])
                 inflight[k] = (fut, svc, time.time())
             now = time.time()
             for k in list(inflight):
@@ -118,7 +140,7 @@ class Dispatcher:
                     del inflight[k]
                     self.redispatched += 1
                     todo.append(k)
-            time.sleep(0.005)
+            self._wait()
         return out
 
     def evaluate(self, problem_msg, rows: np.ndarray, *, run_id: str, generation: int,
@@ -161,7 +183,7 @@ class Dispatcher:
                     run_id=run_id, generation=generation, batch_id=self._batch_id,
                     indices=[int(i) for i in idx], n_params=len(PARAMETER_NAMES),
                     parameters=[float(v) for v in rows[idx].ravel()])
-                inflight[self._batch_id] = (cli.call_async(req), svc, time.time(), idx)
+                inflight[self._batch_id] = (self._call(cli, req), svc, time.time(), idx)
             now = time.time()
             for key in list(inflight):
                 fut, svc, t_sent, idx = inflight[key]
@@ -187,4 +209,4 @@ class Dispatcher:
                         f"{len(idx)} rows")
             if not todo and not inflight and not np.isnan(costs).any():
                 return costs
-            time.sleep(0.001)
+            self._wait()
