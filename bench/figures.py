@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
 
 import _pool  # noqa: F401  (sys.path)
 from orbit_opt import catalogue, plots, solutions

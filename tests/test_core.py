@@ -1,6 +1,4 @@
 """Core library (no ROS graph): problems, DE, cost, archive."""
-import json
-import math
 
 import numpy as np
 import pytest
@@ -9,7 +7,7 @@ from orbit_opt import catalogue
 from orbit_opt.archive import Archive
 from orbit_opt.cost import J_PENALTY, TransferEvaluator
 from orbit_opt.de import DifferentialEvolution
-from orbit_opt.problems import PARAMETER_NAMES, ProblemError, problem_from_dict, problem_from_json
+from orbit_opt.problems import ProblemError, problem_from_dict, problem_from_json
 from orbit_opt.propagate import Status
 
 

@@ -21,7 +21,6 @@ the batch function spreads its rows over processes or nodes.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable, Iterator
 

@@ -16,7 +16,7 @@ from .archive import Archive
 from .cost import Evaluation, TransferEvaluator
 from .de import DifferentialEvolution, Generation
 from .problems import Problem
-from .refine import Refiner, RefineResult
+from .refine import Refiner
 
 
 @dataclass

@@ -225,8 +225,6 @@ class DEManager(Node):
         run.state = "running"
         run.t_start = time.time()
         p = run.problem
-        names = None
-
         def batch(rows):
             return self.dispatcher.evaluate(
                 run.problem_msg, rows, run_id=run.run_id, generation=run.generation,
@@ -234,7 +232,6 @@ class DEManager(Node):
                 on_wait=lambda w: setattr(run, "state", "waiting_for_evaluators" if w else "running"))
 
         def on_generation(restart, gen):
-            nonlocal names
             run.generation = gen.index
             run.evaluations = evals_before[0] + gen.evaluations
             run.best_j = gen.best_cost

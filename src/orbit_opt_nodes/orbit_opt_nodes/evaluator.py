@@ -15,11 +15,11 @@ from rclpy.node import Node
 
 from orbit_opt.cost import TransferEvaluator
 from orbit_opt.problems import PARAMETER_NAMES, ProblemError
-from orbit_opt.refine import Refiner
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
 from . import common, convert
+from .refining import RefinerCache
 
 MAX_ROWS = 100_000
 CACHE_SIZE = 8
@@ -34,7 +34,7 @@ class Evaluator(Node):
                                        self.on_batch)
         # candidate polishing is spread over the evaluators as well (the refiner node does the
         # final polish and publishes the trajectory)
-        self.refiners: OrderedDict = OrderedDict()
+        self.refiners = RefinerCache(size=2)
         self.create_service(S.Refine, common.evaluator_service(self.get_name(), common.REFINE_SERVICE),
                             self.on_refine)
         self.get_logger().info(f"serving {common.evaluator_service(self.get_name())}")
@@ -85,17 +85,7 @@ class Evaluator(Node):
     def on_refine(self, req, resp):
         t0 = time.time()
         try:
-            p = convert.problem_from_msg(req.problem)
-            chi = np.asarray(req.parameters, float)
-            if chi.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(chi)):
-                raise ProblemError(f"parameters: expected {len(PARAMETER_NAMES)} finite values")
-            key = common.problem_key(p.to_json())
-            ref = self.refiners.get(key)
-            if ref is None:
-                ref = self.refiners[key] = Refiner(p)
-                while len(self.refiners) > 2:
-                    self.refiners.popitem(last=False)
-            r = ref.refine(chi)
+            ref, r = self.refiners.refine(req)
         except ProblemError as exc:
             resp.ok, resp.error = False, str(exc)
             return resp
@@ -104,7 +94,7 @@ class Evaluator(Node):
             return resp
         resp.ok = True
         resp.result = convert.evaluation_to_result(
-            r.evaluation, r.chi, ref.ev.residual_names, run_id=req.run_id, problem=p.name,
+            r.evaluation, r.chi, ref.ev.residual_names, run_id=req.run_id, problem=ref.problem.name,
             status=0 if r.evaluation.status == 0 else 1,
             evaluations=sum(n for _, _, n in r.stages), wall_time_s=time.time() - t0)
         return resp

@@ -12,6 +12,7 @@ import os
 import time
 
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
 from orbit_opt_msgs import msg as M
@@ -51,10 +52,13 @@ class Recorder(Node):
         self.received = 0
         self.started_ns = time.time_ns()
         for topic, tname, cls, qos, per_run in TOPICS:
+            # a deep reader queue absorbs bursts while a chunk is compressed and written; the
+            # channel metadata keeps the publisher's profile (qos)
+            sub_qos = QoSProfile(depth=10000, reliability=qos.reliability, durability=qos.durability)
             self.create_subscription(
                 cls, topic,
                 lambda data, t=topic, n=tname, c=cls, q=qos, r=per_run: self.on_raw(t, n, c, q, r, data),
-                qos, raw=True)
+                sub_qos, raw=True)
         self.create_timer(period, self.flush)
         self.get_logger().info(f"recording to {os.path.abspath(self.output_dir)}")
 

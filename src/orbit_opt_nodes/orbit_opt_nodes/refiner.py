@@ -4,22 +4,21 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from rclpy.node import Node
 
-from orbit_opt.problems import PARAMETER_NAMES, ProblemError
-from orbit_opt.refine import Refiner
+from orbit_opt.problems import ProblemError
 from orbit_opt.trajectory import sample
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
 from . import common, convert
+from .refining import RefinerCache
 
 
 class RefinerNode(Node):
     def __init__(self):
         super().__init__("refiner")
-        self.cache = {}
+        self.cache = RefinerCache(size=4)
         self.pub = self.create_publisher(M.Trajectory, f"{common.NS}/trajectory", common.LATCHED)
         self.create_service(S.Refine, f"{common.NS}/refine", self.on_refine)
         self.get_logger().info("ready")
@@ -27,17 +26,8 @@ class RefinerNode(Node):
     def on_refine(self, req, resp):
         t0 = time.time()
         try:
-            p = convert.problem_from_msg(req.problem)
-            chi = np.asarray(req.parameters, float)
-            if chi.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(chi)):
-                raise ProblemError(f"parameters: expected {len(PARAMETER_NAMES)} finite values")
-            key = common.problem_key(p.to_json())
-            refiner = self.cache.get(key)
-            if refiner is None:
-                refiner = self.cache[key] = Refiner(p)
-                while len(self.cache) > 4:
-                    self.cache.pop(next(iter(self.cache)))
-            r = refiner.refine(chi)
+            refiner, r = self.cache.refine(req)
+            p = refiner.problem
             traj = convert.trajectory_to_msg(sample(refiner.ev, r.chi), req.run_id, p.name,
                                              convert.stamp_now(self))
         except ProblemError as exc:

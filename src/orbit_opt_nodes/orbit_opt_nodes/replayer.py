@@ -15,7 +15,6 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from . import common
 from .runlog import LogError, message_class, qos_from_yaml, read_messages
 
 
