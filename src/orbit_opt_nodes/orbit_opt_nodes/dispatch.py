@@ -52,6 +52,25 @@ class Dispatcher:
         # futures wake the dispatch loop instead of a busy poll
         self._wake = threading.Event()
 
+    def _live_or_wait(self, suffix, inflight, cancelled, on_wait, state):
+        """Cancel check, then the trusted live services; None after a pause while none is
+        alive and nothing is in flight (on_wait reports entering and leaving that state)."""
+        if cancelled():
+            for fut, *_ in inflight.values():
+                fut.cancel()
+            raise Cancelled()
+        live = self._trusted(self.live_evaluators(suffix))
+        if not live and not inflight:
+            if not state["waiting"]:
+                state["waiting"] = True
+                on_wait(True)
+            time.sleep(0.2)
+            return None
+        if state["waiting"]:
+            state["waiting"] = False
+            on_wait(False)
+        return live
+
     def _trusted(self, live: list[str]) -> list[str]:
         now = time.time()
         ok = [s for s in live if now - self._suspect.get(_evaluator_of(s), -1e18) > self.suspect_s]
@@ -99,22 +118,11 @@ class Dispatcher:
         out = [None] * len(requests)
         todo = list(range(len(requests)))
         inflight = {}
-        waiting = False
+        state = {"waiting": False}
         while todo or inflight:
-            if cancelled():
-                for fut, *_ in inflight.values():
-                    fut.cancel()
-                raise Cancelled()
-            live = self._trusted(self.live_evaluators(common.REFINE_SERVICE))
-            if not live and not inflight:
-                if not waiting:
-                    waiting = True
-                    on_wait(True)
-                time.sleep(0.2)
+            live = self._live_or_wait(common.REFINE_SERVICE, inflight, cancelled, on_wait, state)
+            if live is None:
                 continue
-            if waiting:
-                waiting = False
-                on_wait(False)
             busy = {svc for _, svc, _ in inflight.values()}
             for svc in [s for s in live if s not in busy]:
                 if not todo:
@@ -150,28 +158,17 @@ class Dispatcher:
         costs = np.full(m, np.nan)
         todo: list[np.ndarray] = []
         inflight = {}   # chunk key -> (future, service, t_sent, idx)
-        waiting = False
+        state = {"waiting": False}
         while True:
-            if cancelled():
-                for fut, *_ in inflight.values():
-                    fut.cancel()
-                raise Cancelled()
-            live = self._trusted(self.live_evaluators())
+            live = self._live_or_wait(common.EVALUATE_SERVICE, inflight, cancelled, on_wait, state)
+            if live is None:
+                continue
             if not todo and not inflight and np.isnan(costs).any():
-                n_chunks = max(1, min(m, len(live) * self.chunks_per_evaluator or 1))
+                n_chunks = max(1, min(m, len(live) * self.chunks_per_evaluator))
                 todo = [idx for idx in np.array_split(np.flatnonzero(np.isnan(costs)), n_chunks)
                         if len(idx)]
             busy = {svc for _, svc, _, _ in inflight.values()}
             idle = [s for s in live if s not in busy]
-            if not live and not inflight:
-                if not waiting:
-                    waiting = True
-                    on_wait(True)
-                time.sleep(0.2)
-                continue
-            if waiting:
-                waiting = False
-                on_wait(False)
             while todo and idle:
                 idx = todo.pop(0)
                 svc = idle.pop(0)
