@@ -19,6 +19,28 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     durability=DurabilityPolicy.VOLATILE, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def guarded(what: str):
+    """Service handler decorator: a ProblemError becomes ok=False with its message (naming the
+    field), any other exception ok=False with "<what>: <exc>", so one bad request never takes
+    a node down. The handler fills resp and sets resp.ok itself on success."""
+    from functools import wraps
+
+    from orbit_opt.problems import ProblemError
+
+    def deco(handler):
+        @wraps(handler)
+        def run(self, req, resp):
+            try:
+                return handler(self, req, resp)
+            except ProblemError as exc:
+                resp.ok, resp.error = False, str(exc)
+            except Exception as exc:
+                resp.ok, resp.error = False, f"{what}: {exc}"
+            return resp
+        return run
+    return deco
+
+
 def problem_key(problem_json: str) -> str:
     return hashlib.sha256(problem_json.encode()).hexdigest()[:16]
 

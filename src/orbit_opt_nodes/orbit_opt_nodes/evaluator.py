@@ -51,26 +51,20 @@ class Evaluator(Node):
         self.cache.move_to_end(key)
         return ev
 
+    @common.guarded("evaluation failed")
     def on_batch(self, req, resp):
         b = req.batch
         t0 = time.time()
-        try:
-            n = int(b.n_params)
-            if n != len(PARAMETER_NAMES):
-                raise ProblemError(f"batch.n_params: expected {len(PARAMETER_NAMES)}, got {n}")
-            if len(b.parameters) != n * len(b.indices):
-                raise ProblemError("batch.parameters: length must be n_params * len(indices)")
-            if len(b.indices) > MAX_ROWS:
-                raise ProblemError(f"batch: at most {MAX_ROWS} rows")
-            ev = self._evaluator(req.problem)
-            rows = np.asarray(b.parameters, float).reshape(len(b.indices), n)
-            J, R, St = ev.batch(rows)
-        except ProblemError as exc:
-            resp.ok, resp.error = False, str(exc)
-            return resp
-        except Exception as exc:   # never let one bad request take the evaluator down
-            resp.ok, resp.error = False, f"evaluation failed: {exc}"
-            return resp
+        n = int(b.n_params)
+        if n != len(PARAMETER_NAMES):
+            raise ProblemError(f"batch.n_params: expected {len(PARAMETER_NAMES)}, got {n}")
+        if len(b.parameters) != n * len(b.indices):
+            raise ProblemError("batch.parameters: length must be n_params * len(indices)")
+        if len(b.indices) > MAX_ROWS:
+            raise ProblemError(f"batch: at most {MAX_ROWS} rows")
+        ev = self._evaluator(req.problem)
+        rows = np.asarray(b.parameters, float).reshape(len(b.indices), n)
+        J, R, St = ev.batch(rows)
         if self.delay_s:
             time.sleep(self.delay_s)
         resp.ok = True
@@ -82,16 +76,10 @@ class Evaluator(Node):
         return resp
 
 
+    @common.guarded("refinement failed")
     def on_refine(self, req, resp):
         t0 = time.time()
-        try:
-            ref, r = self.refiners.refine(req)
-        except ProblemError as exc:
-            resp.ok, resp.error = False, str(exc)
-            return resp
-        except Exception as exc:
-            resp.ok, resp.error = False, f"refinement failed: {exc}"
-            return resp
+        ref, r = self.refiners.refine(req)
         resp.ok = True
         resp.result = convert.evaluation_to_result(
             r.evaluation, r.chi, ref.ev.residual_names, run_id=req.run_id, problem=ref.problem.name,

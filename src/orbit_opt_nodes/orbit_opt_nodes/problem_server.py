@@ -6,11 +6,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from orbit_opt import catalogue
-from orbit_opt.problems import ProblemError
+
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
-from . import convert
+from . import common, convert
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -32,15 +32,9 @@ class ProblemServer(Node):
         self.pub.publish(M.ProblemCatalog(
             problems=[convert.problem_to_msg(p) for p in self.problems.values()]))
 
+    @common.guarded("invalid problem")
     def on_define(self, req, resp):
-        try:
-            p = convert.problem_from_msg(req.problem)
-        except ProblemError as exc:
-            resp.ok, resp.error = False, str(exc)
-            return resp
-        except Exception as exc:   # a malformed message must never take the server down
-            resp.ok, resp.error = False, f"invalid problem: {exc}"
-            return resp
+        p = convert.problem_from_msg(req.problem)
         resp.name = p.name
         if req.validate_only:
             resp.ok = True

@@ -6,7 +6,6 @@ import time
 
 from rclpy.node import Node
 
-from orbit_opt.problems import ProblemError
 from orbit_opt.trajectory import sample
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
@@ -23,19 +22,13 @@ class RefinerNode(Node):
         self.create_service(S.Refine, f"{common.NS}/refine", self.on_refine)
         self.get_logger().info("ready")
 
+    @common.guarded("refinement failed")
     def on_refine(self, req, resp):
         t0 = time.time()
-        try:
-            refiner, r = self.cache.refine(req)
-            p = refiner.problem
-            traj = convert.trajectory_to_msg(sample(refiner.ev, r.chi), req.run_id, p.name,
-                                             convert.stamp_now(self))
-        except ProblemError as exc:
-            resp.ok, resp.error = False, str(exc)
-            return resp
-        except Exception as exc:
-            resp.ok, resp.error = False, f"refinement failed: {exc}"
-            return resp
+        refiner, r = self.cache.refine(req)
+        p = refiner.problem
+        traj = convert.trajectory_to_msg(sample(refiner.ev, r.chi), req.run_id, p.name,
+                                         convert.stamp_now(self))
         self.pub.publish(traj)
         resp.ok = True
         resp.result = convert.evaluation_to_result(
