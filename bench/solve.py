@@ -35,7 +35,7 @@ def main():
                   f"{gen.median_cost:.3e} evals {gen.evaluations} {time.time() - t0:7.1f} s",
                   flush=True)
 
-    camp = Campaign(p, batch=pool.batch, refine=lambda c: None, refine_many=pool.refine_many,
+    camp = Campaign(p, batch=pool.batch, refine_many=pool.refine_many,
                     candidates_per_run=args.candidates, on_generation=on_gen,
                     log=lambda m: print(m, flush=True))
     res = camp.run()

@@ -282,7 +282,7 @@ class DEManager(Node):
             # final polish of the archive's best by the refiner node, which publishes it
             run.state = "refining"
             try:
-                polished = self.refine_remote(run, res.chi)
+                polished = self.refine_remote(run, res.chi, ev)
             except Cancelled:
                 self.finish(run, R.STATUS_CANCELLED, "cancelled")
                 return
@@ -303,7 +303,8 @@ class DEManager(Node):
             stamp=convert.stamp_now(self))
         self.finish(run, status, err, msg)
 
-    def refine_remote(self, run: Run, chi) -> RefineResult:
+    def refine_remote(self, run: Run, chi, ev: TransferEvaluator) -> RefineResult:
+        """The refiner node's polish of chi, re-evaluated with ev (refinement tolerance)."""
         p = run.problem
         if self.refine_client.wait_for_service(timeout_sec=2.0):
             req = S.Refine.Request(run_id=run.run_id, problem=run.problem_msg,
@@ -317,7 +318,6 @@ class DEManager(Node):
                 time.sleep(0.01)
             if fut.done() and fut.exception() is None and fut.result().ok:
                 out = np.asarray(fut.result().result.parameters, float)
-                ev = TransferEvaluator(p, tol=p.refinement.integration_tolerance)
                 return RefineResult(out, ev.evaluate(out), [("remote", float("nan"), 0)])
             self.get_logger().warn("refiner did not answer; refining locally")
         else:
@@ -332,10 +332,11 @@ class DEManager(Node):
                                    error=error, stamp=convert.stamp_now(self),
                                    evaluations=run.evaluations, generations=run.generation,
                                    wall_time_s=time.time() - (run.t_start or time.time()))
+        # the result is set before the state says done: GetResult reads the state first
+        run.result = msg
+        run.t_end = time.time()
         run.state = {R.STATUS_SUCCESS: "done", R.STATUS_NOT_CONVERGED: "done",
                      R.STATUS_CANCELLED: "cancelled"}.get(status, "failed")
-        run.t_end = time.time()
-        run.result = msg
         self.pub_result.publish(msg)
         run.done.set()
         self.get_logger().info(f"run {run.run_id}: {run.state} ({error or 'ok'})")

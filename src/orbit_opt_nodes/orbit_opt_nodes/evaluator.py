@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import sys
 import time
-from collections import OrderedDict
 
 import numpy as np
 from rclpy.node import Node
@@ -19,7 +18,7 @@ from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
 from . import common, convert
-from .refining import RefinerCache
+from .refining import ProblemCache, RefinerCache
 
 MAX_ROWS = 100_000
 CACHE_SIZE = 8
@@ -28,7 +27,7 @@ CACHE_SIZE = 8
 class Evaluator(Node):
     def __init__(self):
         super().__init__("evaluator")
-        self.cache: OrderedDict = OrderedDict()
+        self.evaluators = ProblemCache(TransferEvaluator, size=CACHE_SIZE)
         self.delay_s = float(self.declare_parameter("delay_s", 0.0).value)  # for fault tests
         self.srv = self.create_service(S.EvaluateBatch, common.evaluator_service(self.get_name()),
                                        self.on_batch)
@@ -38,18 +37,6 @@ class Evaluator(Node):
         self.create_service(S.Refine, common.evaluator_service(self.get_name(), common.REFINE_SERVICE),
                             self.on_refine)
         self.get_logger().info(f"serving {common.evaluator_service(self.get_name())}")
-
-    def _evaluator(self, problem_msg) -> TransferEvaluator:
-        p = convert.problem_from_msg(problem_msg)
-        key = common.problem_key(p.to_json())
-        ev = self.cache.get(key)
-        if ev is None:
-            ev = TransferEvaluator(p)
-            self.cache[key] = ev
-            while len(self.cache) > CACHE_SIZE:
-                self.cache.popitem(last=False)
-        self.cache.move_to_end(key)
-        return ev
 
     @common.guarded("evaluation failed")
     def on_batch(self, req, resp):
@@ -62,7 +49,7 @@ class Evaluator(Node):
             raise ProblemError("batch.parameters: length must be n_params * len(indices)")
         if len(b.indices) > MAX_ROWS:
             raise ProblemError(f"batch: at most {MAX_ROWS} rows")
-        ev = self._evaluator(req.problem)
+        ev = self.evaluators.get(req.problem)
         rows = np.asarray(b.parameters, float).reshape(len(b.indices), n)
         J, R, St = ev.batch(rows)
         if self.delay_s:

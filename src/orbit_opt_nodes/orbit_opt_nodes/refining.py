@@ -1,7 +1,9 @@
-"""The Refine request handling shared by the refiner node and the evaluators' refine service."""
+"""Per-problem caches of compiled core objects, and the Refine request handling shared by the
+refiner node and the evaluators' refine service."""
 from __future__ import annotations
 
 from collections import OrderedDict
+from typing import Callable
 
 import numpy as np
 
@@ -11,24 +13,35 @@ from orbit_opt.refine import Refiner, RefineResult
 from . import common, convert
 
 
-class RefinerCache:
-    """Refiners (compiled at the refinement tolerance) per problem, least recently used out."""
+class ProblemCache:
+    """factory(problem) per problem message, least recently used out (building compiles)."""
 
-    def __init__(self, size: int):
+    def __init__(self, factory: Callable, size: int):
+        self.factory = factory
         self.size = size
         self._items: OrderedDict = OrderedDict()
 
-    def refine(self, req) -> tuple[Refiner, RefineResult]:
-        """Validate the request and refine; raises ProblemError naming the bad field."""
-        p = convert.problem_from_msg(req.problem)
-        chi = np.asarray(req.parameters, float)
-        if chi.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(chi)):
-            raise ProblemError(f"parameters: expected {len(PARAMETER_NAMES)} finite values")
+    def get(self, problem_msg):
+        """The cached object for a validated problem; raises ProblemError naming the field."""
+        p = convert.problem_from_msg(problem_msg)
         key = common.problem_key(p.to_json())
-        ref = self._items.get(key)
-        if ref is None:
-            ref = self._items[key] = Refiner(p)
+        obj = self._items.get(key)
+        if obj is None:
+            obj = self._items[key] = self.factory(p)
             while len(self._items) > self.size:
                 self._items.popitem(last=False)
         self._items.move_to_end(key)
+        return obj
+
+
+class RefinerCache(ProblemCache):
+    def __init__(self, size: int):
+        super().__init__(Refiner, size)
+
+    def refine(self, req) -> tuple[Refiner, RefineResult]:
+        """Validate the request and refine; raises ProblemError naming the bad field."""
+        chi = np.asarray(req.parameters, float)
+        if chi.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(chi)):
+            raise ProblemError(f"parameters: expected {len(PARAMETER_NAMES)} finite values")
+        ref = self.get(req.problem)
         return ref, ref.refine(chi)
