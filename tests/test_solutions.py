@@ -33,6 +33,7 @@ def test_stored_solution_reproduces(rec):
     assert np.max(np.abs(e.residuals - stored)) <= 1e-9
     assert e.j_mod == pytest.approx(rec["J_mod"], abs=1e-9)
     assert e.j_mod <= 1e-6                                   # an extremal, not a DE point
+    assert np.max(np.abs(e.residuals)) <= 1e-10              # issue 3: shooting to 1e-10
     # arc switching times as recorded
     for (pw, a, b), arc in zip(e.arcs, rec["arcs"]):
         assert pw == arc["powered"]

@@ -141,4 +141,36 @@ class Refiner:
         if j <= stages[-1][1]:
             chi = cand
         stages.append(("shooting", min(j, stages[-1][1]), n))
+        if stages[-1][1] > tol:
+            cand, n = self.fixed_time_polish(chi)
+            j = self.ev(cand)
+            if j < stages[-1][1]:
+                chi = cand
+            stages.append(("fixed_time", min(j, stages[-1][1]), n))
         return RefineResult(chi, self.ev.evaluate(chi), stages)
+
+    def fixed_time_polish(self, chi) -> tuple[np.ndarray, int]:
+        """Smooth fixed-t_f shooting, then a secant walk on H(t_f) = 0 along its family.
+
+        The free-time system floors near 1e-8 at its S(0)/S(t_f) kinks; with t_f fixed the
+        7 x 7 system is smooth and reaches ~1e-13 (see continuation.py).
+        """
+        from .continuation import FixedTimeShooting, free_time_extremal
+        sh = FixedTimeShooting(self.problem, self.ev.tol)
+        calls = [0]
+        inner = sh.residuals
+
+        def counted(z, tf_s):
+            calls[0] += 1
+            return inner(z, tf_s)
+        sh.residuals = counted
+        chi = np.asarray(chi, float)
+        here = sh.solve(chi[:7], float(chi[7]))
+        found = [here, free_time_extremal(sh, chi, max_step_s=100.0)]
+        # Just past a free-time extremal that ends at a switch, the family ends on a coast,
+        # where H = 0 holds identically; LM converges there while it stalls at the kink.
+        for d in (10.0, 30.0, 100.0, 300.0):
+            if chi[7] + d <= self.hi[7]:
+                found.append(sh.solve(here.z, float(chi[7]) + d))
+        best = min((p for p in found if p is not None), key=lambda p: p.evaluation.j_mod)
+        return best.chi, calls[0]
