@@ -1,0 +1,149 @@
+"""Fixed-time families of extremals through the stored global extremal (paper 000, 1000 N),
+compared with the paper's printed transfers, plus a thrust continuation towards 500 N.
+
+  python bench/families.py [--step 250] [--tf-end 10000] [--figure DIR]
+
+1000 N: walk t_f down from the stored free-time extremal (t_f 38 948 s) with fixed-time
+shooting (continuation.trace_tf); then solve at the paper's printed t_f values exactly and
+report x7f there next to the paper's. A fixed-time extremal with a higher x7f at the paper's
+own t_f shows that the printed transfer is not the minimum-fuel one for that duration.
+500 N: continue the 1000 N family point at t_f = 30 000 s in thrust, then walk t_f up.
+Last line: one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+import _pool  # noqa: F401  (sys.path)
+from orbit_opt import catalogue, continuation, solutions
+
+PAPER_1000N = [  # (label, t_f s, x7f, powered arcs) as printed in paper 000
+    ("reference (sec. 5.1)", 20294.0, 0.159, None),
+    ("global (sec. 5.2)", 29729.0, 0.179, None),
+    ("transfer 3 (sec. 5.3)", 19838.0, 0.123, 6),
+    ("transfer 4 (sec. 5.3)", 10651.0, 0.0945, 1),
+]
+PAPER_500N = (42890.0, 0.168, 5)
+
+
+def nearest(points, tf):
+    return min(points, key=lambda p: abs(p.tf_s - tf))
+
+
+def solve_at(sh, points, tf, accept=1e-9):
+    """Fixed-time extremal at tf, started from the nearest family points."""
+    for p in sorted(points, key=lambda p: abs(p.tf_s - tf))[:4]:
+        pt = sh.solve(p.z, tf, max_nfev=800)
+        if pt.residual_norm <= accept:
+            return pt
+    return None
+
+
+def point_json(pt):
+    e = pt.evaluation
+    return {"tf_s": pt.tf_s, "x7f": e.x7f, "H": pt.h, "powered_arcs": e.powered_arcs,
+            "residual_norm": pt.residual_norm, "chi": [float(v) for v in pt.chi]}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--step", type=float, default=250.0)
+    ap.add_argument("--tf-end", type=float, default=10000.0)
+    ap.add_argument("--tol", type=float, default=1e-12)
+    ap.add_argument("--figure", default=os.path.join(_pool.ROOT, "docs", "figures",
+                                                     "paper000-families"))
+    args = ap.parse_args()
+    t0 = time.time()
+    p = catalogue.builtin("paper000-global")
+    rec = next(r for r in solutions.load_all() if r["problem"] == p.name)
+    sh = continuation.FixedTimeShooting(p, tol=args.tol)
+
+    def show(pt):
+        e = pt.evaluation
+        print(f"t_f {pt.tf_s:9.1f} s  x7f {e.x7f:.5f}  H {pt.h:+.3e}  arcs {e.powered_arcs}  "
+              f"residual {pt.residual_norm:.1e}  {time.time() - t0:6.1f} s", flush=True)
+
+    fam = continuation.trace_tf(sh, solutions.chi_of(rec), args.tf_end, args.step, on_point=show)
+    print("1000 N family:", fam.stop_reason, flush=True)
+    at_paper = []
+    for label, tf, x7f, arcs in PAPER_1000N:
+        pt = solve_at(sh, fam.points, tf) if min(q.tf_s for q in fam.points) <= tf else None
+        row = {"case": label, "paper_tf_s": tf, "paper_x7f": x7f, "paper_powered_arcs": arcs,
+               "family": point_json(pt) if pt else None}
+        at_paper.append(row)
+        if pt:
+            print(f"{label}: paper x7f {x7f} at {tf:.0f} s; family x7f {pt.evaluation.x7f:.5f} "
+                  f"({pt.evaluation.powered_arcs} arcs, H {pt.h:+.2e}, residual "
+                  f"{pt.residual_norm:.1e})", flush=True)
+        else:
+            print(f"{label}: t_f {tf:.0f} s not reached by the family", flush=True)
+    window_end = solve_at(sh, fam.points, 25000.0)
+
+    # 500 N: thrust continuation at t_f = 30 000 s, then t_f upwards
+    start = solve_at(sh, fam.points, 30000.0)
+    thrust_pts, thrust_stop = continuation.continue_thrust(p, start.chi, 500.0, tol=args.tol)
+    print(f"thrust continuation: {thrust_stop}; {len(thrust_pts)} points", flush=True)
+    fam500 = None
+    if thrust_stop == "reached thrust end":
+        p500 = catalogue.builtin("paper000-500N")
+        sh500 = continuation.FixedTimeShooting(p500, tol=args.tol)
+        fam500 = continuation.trace_tf(sh500, thrust_pts[-1][1].chi, p500.upper[7], args.step,
+                                       on_point=show)
+        print("500 N family:", fam500.stop_reason, flush=True)
+
+    if args.figure:
+        figure(args.figure, fam, fam500)
+    print(json.dumps({
+        "family_1000N": {"points": len(fam.points), "stop": fam.stop_reason,
+                         "tf_range_s": [fam.points[-1].tf_s, fam.points[0].tf_s],
+                         "free_time_extremals": [point_json(q) for q in fam.free_time]},
+        "at_paper_tf": at_paper,
+        "reference_window_end_25000s": point_json(window_end) if window_end else None,
+        "thrust_continuation": {"stop": thrust_stop,
+                                "end": point_json(thrust_pts[-1][1]) if thrust_pts else None},
+        "family_500N": None if fam500 is None else {
+            "points": len(fam500.points), "stop": fam500.stop_reason,
+            "tf_range_s": [fam500.points[0].tf_s, fam500.points[-1].tf_s],
+            "last": point_json(fam500.points[-1]),
+            "free_time_extremals": [point_json(q) for q in fam500.free_time]},
+        "paper_500N": {"tf_s": PAPER_500N[0], "x7f": PAPER_500N[1], "powered_arcs": PAPER_500N[2]},
+        "wall_time_s": time.time() - t0}))
+
+
+def figure(directory, fam, fam500):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    os.makedirs(directory, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    tf = [q.tf_s for q in fam.points]
+    ax.plot(tf, [q.evaluation.x7f for q in fam.points], "-", color="tab:blue",
+            label="fixed-time extremals, 1000 N (this work)")
+    ax.plot([fam.points[0].tf_s], [fam.points[0].evaluation.x7f], "o", color="tab:blue",
+            label="free-time extremal (H = 0), stored")
+    if fam500 is not None and fam500.points:
+        ax.plot([q.tf_s for q in fam500.points], [q.evaluation.x7f for q in fam500.points], "-",
+                color="tab:green", label="fixed-time extremals, 500 N")
+        ax.plot([PAPER_500N[0]], [PAPER_500N[1]], "s", color="tab:green", mfc="none",
+                label="paper, 500 N")
+    for label, t, x, _ in PAPER_1000N:
+        ax.plot([t], [x], "x", color="tab:red")
+        ax.annotate(label, (t, x), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.set_xlabel("t_f [s]")
+    ax.set_ylabel("x7f = m_f / m_0")
+    ax.set_title("Paper 000 transfer: final mass against transfer time")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    path = os.path.join(directory, "x7f_vs_tf.png")
+    fig.savefig(path, dpi=120)
+    print("figure", path, flush=True)
+
+
+if __name__ == "__main__":
+    main()
