@@ -64,3 +64,17 @@ def mee_rhs_cfunc():
     _enable_disk_cache()
     s = mee_indirect.system()
     return hy.cfunc(s.rhs, s.x + s.lam)
+
+
+@lru_cache(maxsize=None)
+def mee_integrator_scheduled(tol: float, mass_floor: float, p_floor: float):
+    """Like mee_integrator, without the switching events: for a throttle schedule given in
+    advance (structured shooting). Guard events keep their indices 0 (mass) and 1 (p)."""
+    _enable_disk_cache()
+    s = mee_indirect.system()
+    events = [
+        hy.t_event(s.x[6] - mass_floor, direction=hy.event_direction.negative),
+        hy.t_event(s.x[0] - p_floor, direction=hy.event_direction.negative),
+    ]
+    return hy.taylor_adaptive(list(zip(s.x + s.lam, s.rhs)), [1.0] * 14,
+                              pars=[0.0, 1.0, 0.0], tol=tol, t_events=events)
