@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 import _pool  # noqa: F401  (sys.path)
-from orbit_opt import catalogue, continuation, solutions
+from orbit_opt import catalogue, continuation, solutions, structured
 
 PAPER_1000N = [  # (label, t_f s, x7f, powered arcs) as printed in paper 000
     ("reference (sec. 5.1)", 20294.0, 0.159, None),
@@ -63,6 +63,13 @@ def main():
     rec = next(r for r in solutions.load_all() if r["problem"] == p.name)
     sh = continuation.FixedTimeShooting(p, tol=args.tol)
 
+    def show_s(q, thrust=None):
+        e = q.evaluation
+        lead = f"T {thrust:7.2f} N  " if thrust is not None else ""
+        print(f"{lead}t_f {q.chi[7]:9.1f} s  x7f {e.x7f:.5f}  H {e.h_f:+.3e}  switches "
+              f"{q.n_switch}  residual {q.residual_norm:.1e}  event-based J_mod {e.j_mod:.1e}  "
+              f"{time.time() - t0:6.1f} s", flush=True)
+
     def show(pt):
         e = pt.evaluation
         print(f"t_f {pt.tf_s:9.1f} s  x7f {e.x7f:.5f}  H {pt.h:+.3e}  arcs {e.powered_arcs}  "
@@ -96,8 +103,26 @@ def main():
                                        on_point=show)
         print("500 N family:", fam500.stop_reason, flush=True)
 
+    # structured shooting (switching times as unknowns): smooth through arc births
+    print("structured: 500 N fixed-time family by pseudo-arclength in t_f", flush=True)
+    p500 = catalogue.builtin("paper000-500N")
+    start500 = next(q for q in fam500.points if q.tf_s <= 31500.0) if fam500 else None
+    arc500, arc500_stop = ([], "not run") if start500 is None else structured.trace_tf_arclength(
+        p500, start500.chi, direction=1.0, max_points=300, tol=args.tol,
+        on_point=lambda tf, q: show_s(q))
+    print("500 N arclength family:", arc500_stop, flush=True)
+    print("structured: free-time extremal continued in thrust from 1000 N", flush=True)
+    sh_s = structured.StructuredShooting(p, tol=args.tol)
+    u0 = sh_s.solve(structured.structure_from_chi(sh_s, solutions.chi_of(rec))).u
+    thrusts = list(np.geomspace(1000.0, 500.0, 25))
+    free_thrust, free_stop = structured.continue_structured(
+        lambda T: structured.StructuredShooting(continuation.with_thrust(p, T), tol=args.tol),
+        u0, thrusts, on_point=lambda T, q: show_s(q, T))
+    print("free-time thrust continuation:", free_stop, flush=True)
+
     if args.figure:
-        figure(args.figure, fam, fam500)
+        figure(args.figure, fam, fam500, [q for _, q in arc500],
+               [(T, q) for T, q in free_thrust])
     print(json.dumps({
         "family_1000N": {"points": len(fam.points), "stop": fam.stop_reason,
                          "tf_range_s": [fam.points[-1].tf_s, fam.points[0].tf_s],
@@ -112,10 +137,21 @@ def main():
             "last": point_json(fam500.points[-1]),
             "free_time_extremals": [point_json(q) for q in fam500.free_time]},
         "paper_500N": {"tf_s": PAPER_500N[0], "x7f": PAPER_500N[1], "powered_arcs": PAPER_500N[2]},
+        "structured_500N_arclength": {
+            "points": len(arc500), "stop": arc500_stop,
+            "tf_range_s": [min(t for t, _ in arc500), max(t for t, _ in arc500)] if arc500 else None,
+            "max_switches": max((q.n_switch for _, q in arc500), default=0),
+            "H_range": [min(q.evaluation.h_f for _, q in arc500),
+                        max(q.evaluation.h_f for _, q in arc500)] if arc500 else None},
+        "structured_free_time_thrust": {
+            "stop": free_stop, "lowest_thrust_n": free_thrust[-1][0] if free_thrust else None,
+            "points": [{"thrust_n": T, "tf_s": float(q.chi[7]), "x7f": q.evaluation.x7f,
+                        "residual_norm": q.residual_norm,
+                        "event_based_J_mod": q.evaluation.j_mod} for T, q in free_thrust]},
         "wall_time_s": time.time() - t0}))
 
 
-def figure(directory, fam, fam500):
+def figure(directory, fam, fam500, arc500=(), free_thrust=()):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -126,6 +162,13 @@ def figure(directory, fam, fam500):
             label="fixed-time extremals, 1000 N (this work)")
     ax.plot([fam.points[0].tf_s], [fam.points[0].evaluation.x7f], "o", color="tab:blue",
             label="free-time extremal (H = 0), stored")
+    if arc500:
+        ax.plot([q.chi[7] for q in arc500], [q.evaluation.x7f for q in arc500], ".",
+                color="tab:olive", ms=2, label="500 N, structured, past the fold")
+    if free_thrust:
+        ax.plot([q.chi[7] for _, q in free_thrust], [q.evaluation.x7f for _, q in free_thrust],
+                "-", color="tab:purple",
+                label=f"free-time extremals, 1000 N -> {free_thrust[-1][0]:.0f} N")
     if fam500 is not None and fam500.points:
         ax.plot([q.tf_s for q in fam500.points], [q.evaluation.x7f for q in fam500.points], "-",
                 color="tab:green", label="fixed-time extremals, 500 N")

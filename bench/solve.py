@@ -57,7 +57,8 @@ def main():
                       "x7f": e.x7f, "tf_s": e.tf_s, "J_mod": e.j_mod, "powered_arcs": e.powered_arcs,
                       "archive": [{"x7f": en.evaluation.x7f, "tf_s": en.evaluation.tf_s,
                                    "J_mod": en.evaluation.j_mod,
-                                   "powered_arcs": en.evaluation.powered_arcs}
+                                   "powered_arcs": en.evaluation.powered_arcs,
+                                   "chi": [float(v) for v in en.chi]}
                                   for en in res.archive.entries],
                       "processes": args.processes}))
 

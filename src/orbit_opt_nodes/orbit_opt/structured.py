@@ -158,7 +158,11 @@ class StructuredShooting:
         worst = None
         for k in range(len(times) - 1):
             ta.pars[PAR_THROTTLE] = 1.0 if k % 2 == 0 else 0.0
-            grid = np.linspace(times[k], times[k + 1], points_per_arc)
+            a, b = times[k], times[k + 1]
+            # dense near the ends too: a tangency at a switch (S' of the wrong sign) is a dip
+            # far narrower than the arc
+            ends = (b - a) * np.geomspace(1e-7, 0.02, 40)
+            grid = np.unique(np.r_[np.linspace(a, b, points_per_arc), a + ends, b - ends])
             out = ta.propagate_grid(grid, max_steps=self.max_steps)
             ys = out[-1]
             if ys.shape[0] != len(grid):
@@ -174,14 +178,22 @@ class StructuredShooting:
             for i in range(1, len(grid) - 1):
                 if not (bad[i] >= bad[i - 1] and bad[i] >= bad[i + 1]):
                     continue
-                a, b, c = bad[i - 1], bad[i], bad[i + 1]
-                den = a - 2 * b + c
-                off = 0.5 * (a - c) / den if den < 0 else 0.0
-                peak = b - 0.25 * (a - c) * off
+                peak, t_peak = _parabola_peak(grid[i - 1:i + 2], bad[i - 1:i + 2])
                 if peak > margin and (worst is None or peak > worst[2]):
-                    dt = grid[1] - grid[0]
-                    worst = (k, float((grid[i] + off * dt) * self.tu), float(peak))
+                    worst = (k, float(t_peak * self.tu), float(peak))
         return worst
+
+
+def _parabola_peak(t, y):
+    """Vertex (value, time) of the parabola through three samples (uneven spacing)."""
+    h0, h2 = t[0] - t[1], t[2] - t[1]          # local coordinates about the middle sample
+    d0, d2 = y[0] - y[1], y[2] - y[1]
+    A = (d2 / h2 - d0 / h0) / (h2 - h0)
+    B = d0 / h0 - A * h0
+    if A >= 0:
+        return y[1], t[1]
+    x = float(np.clip(-B / (2 * A), h0, h2))
+    return y[1] + B * x + A * x * x, t[1] + x
 
 
 def structure_from_chi(sh: StructuredShooting, chi) -> np.ndarray | None:
