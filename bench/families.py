@@ -60,7 +60,7 @@ def main():
     args = ap.parse_args()
     t0 = time.time()
     p = catalogue.builtin("paper000-global")
-    rec = next(r for r in solutions.load_all() if r["problem"] == p.name)
+    rec = solutions.stored(p.name)
     sh = continuation.FixedTimeShooting(p, tol=args.tol)
 
     def show_s(q, thrust=None):

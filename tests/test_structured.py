@@ -5,7 +5,7 @@ import pytest
 from orbit_opt import catalogue, continuation, solutions, structured
 
 P = catalogue.builtin("paper000-global")
-REC = next(r for r in solutions.load_all() if r["problem"] == "paper000-global")
+REC = solutions.stored("paper000-global")
 CHI = solutions.chi_of(REC)
 
 

@@ -49,10 +49,7 @@ class Family:
 
 class FixedTimeShooting:
     def __init__(self, problem: Problem, tol: float | None = None):
-        if not problem.unit_costate:
-            problem = problem.copy()
-            problem.unit_costate = True
-        self.problem = problem
+        self.problem = problem = problem.with_unit_costate()
         self.ev = TransferEvaluator(problem, tol=tol or problem.refinement.integration_tolerance)
         self.n_psi = self.ev.n_residuals - 1     # psi + free costates, without the H row
 

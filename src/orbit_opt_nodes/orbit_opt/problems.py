@@ -122,6 +122,15 @@ class Problem:
     def copy(self) -> "Problem":
         return copy.deepcopy(self)
 
+    def with_unit_costate(self) -> "Problem":
+        """This problem judged on the unit-norm costate (refinement and shooting always are:
+        a true extremal, whatever the DE used)."""
+        if self.unit_costate:
+            return self
+        q = self.copy()
+        q.unit_costate = True
+        return q
+
     def with_overrides(self, overrides: list[str]) -> "Problem":
         """Apply "section.key=value" strings (e.g. de.seed=7, bounds.tf_s=20000,40000)."""
         d = self.to_dict()

@@ -39,11 +39,7 @@ def normalise_costate(chi) -> np.ndarray:
 
 class Refiner:
     def __init__(self, problem: Problem, tol: float | None = None):
-        # refinement always judges the unit-norm costate (a true extremal), whatever the DE used
-        if not problem.unit_costate:
-            problem = problem.copy()
-            problem.unit_costate = True
-        self.problem = problem
+        self.problem = problem = problem.with_unit_costate()
         self.ev = TransferEvaluator(problem, tol=tol or problem.refinement.integration_tolerance)
         self.free = [i for i, c in enumerate(problem.constrained_final) if not c]
         self.lo = np.array(problem.lower)

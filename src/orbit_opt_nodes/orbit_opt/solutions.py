@@ -56,3 +56,11 @@ def load_all(directory: str = SOLUTIONS_DIR) -> list[dict]:
         rec["_file"] = os.path.basename(path)
         out.append(rec)
     return out
+
+
+def stored(problem_name: str, directory: str = SOLUTIONS_DIR) -> dict:
+    """The main stored solution of a problem (<problem>.json)."""
+    for rec in load_all(directory):
+        if rec["_file"] == problem_name + ".json":
+            return rec
+    raise KeyError(f"no stored solution for {problem_name!r}")

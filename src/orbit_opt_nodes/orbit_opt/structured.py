@@ -50,10 +50,7 @@ class StructuredPoint:
 class StructuredShooting:
     def __init__(self, problem: Problem, tol: float | None = None, *, free_time: bool = True,
                  tf_s: float | None = None, guards: GuardSettings = GuardSettings()):
-        if not problem.unit_costate:
-            problem = problem.copy()
-            problem.unit_costate = True
-        self.problem = problem
+        self.problem = problem = problem.with_unit_costate()
         self.free_time = free_time
         self.tol = float(tol or problem.refinement.integration_tolerance)
         self.ev = TransferEvaluator(problem, tol=self.tol, guards=guards)
