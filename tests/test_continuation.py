@@ -45,13 +45,24 @@ def test_envelope_relation_on_the_family(family):
     assert fd == pytest.approx(envelope, rel=1e-4)
 
 
-def test_refiner_fixed_time_stage_reaches_1e_10():
+def test_refiner_final_stages_reach_1e_10():
     chi = CHI.copy()
     chi[7] -= 30.0                     # off the free-time extremal, on its family
     chi[:6] *= 1.0 + 1e-6 * np.arange(1, 7)
     r = Refiner(P).refine(chi, nelder_mead_iterations=0)
-    assert r.stages[-1][0] == "fixed_time"
+    assert r.stages[-1][0] in ("structured", "fixed_time")
     e = r.evaluation
     assert np.max(np.abs(e.residuals)) <= 1e-10
     assert e.x7f == pytest.approx(REC["x7f"], abs=1e-6)
     assert e.powered_arcs == REC["powered_arcs"]
+
+
+def test_fixed_time_stage_alone_reaches_1e_10():
+    chi = CHI.copy()
+    chi[7] -= 30.0
+    ref = Refiner(P)
+    cand, calls = ref.fixed_time_polish(chi)
+    e = ref.ev.evaluate(cand)
+    assert calls > 0
+    assert np.max(np.abs(e.residuals)) <= 1e-10
+    assert e.x7f == pytest.approx(REC["x7f"], abs=1e-6)

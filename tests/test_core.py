@@ -202,3 +202,20 @@ def test_candidates_are_distinct_and_spread_over_ranks():
     assert picked[0] == 0 and 10 not in picked and 49 not in picked
     assert picked == sorted(picked) and picked[-1] >= 45
     assert len(distinct_candidates(g, 100)) == 48
+
+
+def test_pooled_snapshots_keep_the_spread_of_a_collapsed_population():
+    from orbit_opt.de import Generation
+    from orbit_opt.solve import distinct_candidates, pooled
+    rng = np.random.default_rng(2)
+    collapsed = np.tile(rng.random(8), (50, 1))          # the last generation: one point
+    final = Generation(3000, collapsed, np.full(50, 0.1), 0, 0)
+    assert len(distinct_candidates(final, 10)) == 1
+    early = rng.random((50, 8))
+    g = pooled(final, [(early, np.linspace(0.2, 0.8, 50))])
+    assert g.population.shape == (100, 8) and g.best_cost == pytest.approx(0.1)
+    c = distinct_candidates(g, 10, pool_fraction=1 / 3)
+    assert len(c) == 10                                   # best third of 51 distinct, spread
+    picked_costs = sorted(float(g.costs[int(np.argmin(np.abs(g.population - x).sum(1)))])
+                          for x in c)
+    assert picked_costs[0] == pytest.approx(0.1) and picked_costs[-1] <= 0.2 + 17 / 49 * 0.6

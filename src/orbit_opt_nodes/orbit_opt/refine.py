@@ -137,13 +137,37 @@ class Refiner:
         if j <= stages[-1][1]:
             chi = cand
         stages.append(("shooting", min(j, stages[-1][1]), n))
-        if stages[-1][1] > tol:
-            cand, n = self.fixed_time_polish(chi)
-            j = self.ev(cand)
+        for name, stage in (("structured", self.structured_polish),
+                            ("fixed_time", self.fixed_time_polish)):
+            if stages[-1][1] <= tol:
+                break
+            cand, n = stage(chi)
+            j = self.ev(cand) if cand is not None else np.inf
             if j < stages[-1][1]:
                 chi = cand
-            stages.append(("fixed_time", min(j, stages[-1][1]), n))
+            stages.append((name, min(j, stages[-1][1]), n))
         return RefineResult(chi, self.ev.evaluate(chi), stages)
+
+    def structured_polish(self, chi) -> tuple[np.ndarray | None, int]:
+        """Free-time shooting with this point's switching structure fixed (structured.py):
+        smooth, so it converges where the event-based system kinks. Kept only if the
+        structure checks out (S of the right sign on every arc)."""
+        from .structured import StructuredShooting, structure_from_chi
+        sh = StructuredShooting(self.problem, self.ev.tol)
+        u0 = structure_from_chi(sh, chi)
+        if u0 is None:
+            return None, 0
+        calls = [0]
+        inner = sh.residuals
+
+        def counted(u):
+            calls[0] += 1
+            return inner(u)
+        sh.residuals = counted
+        pt = sh.solve(u0)
+        if pt.violation is not None or not np.all(pt.chi >= self.lo) or not np.all(pt.chi <= self.hi):
+            return None, calls[0]
+        return pt.chi, calls[0]
 
     def fixed_time_polish(self, chi) -> tuple[np.ndarray, int]:
         """Smooth fixed-t_f shooting, then a secant walk on H(t_f) = 0 along its family.

@@ -32,10 +32,12 @@ class CampaignResult:
     refined: list = field(default_factory=list)   # (restart, chi, Evaluation) of every polish
 
 
-def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2) -> list:
+def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2,
+                        pool_fraction: float = 1.0) -> list:
     """k distinct individuals spread evenly over the rank order of the final population.
 
-    Distinct: at least min_dist apart (bound-normalised) from every better one kept. Spread
+    Distinct: at least min_dist apart (bound-normalised) from every better one kept; only the
+    best pool_fraction of the distinct ones are eligible (for pooled snapshots). Spread
     rather than top-k, because extremals were found from the 30th-50th best individuals of a
     converged population, whose best sits in a local basin.
     """
@@ -48,10 +50,22 @@ def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2) -> list
         x = gen.population[i]
         if all(np.max(np.abs((x - gen.population[j]) / span)) > min_dist for j in distinct):
             distinct.append(i)
+    if pool_fraction < 1.0:
+        distinct = distinct[:max(k, int(pool_fraction * len(distinct)))]
     if len(distinct) > k:
         picks = np.unique(np.round(np.linspace(0, len(distinct) - 1, k)).astype(int))
         distinct = [distinct[j] for j in picks]
     return [gen.population[i].copy() for i in distinct]
+
+
+def pooled(gen: Generation, snapshots: list) -> Generation:
+    """The final generation together with earlier population snapshots (population, costs)."""
+    if not snapshots:
+        return gen
+    pop = np.vstack([gen.population] + [p for p, _ in snapshots])
+    costs = np.concatenate([gen.costs] + [c for _, c in snapshots])
+    return Generation(gen.index, pop, costs, int(np.argmin(costs)), gen.evaluations,
+                      gen.stop_reason)
 
 
 class Campaign:
@@ -59,7 +73,7 @@ class Campaign:
                  refine: Callable | None = None, *, candidates_per_run: int | None = None,
                  refine_many: Callable | None = None,
                  on_generation: Callable | None = None, should_stop: Callable | None = None,
-                 log: Callable | None = None):
+                 log: Callable | None = None, snapshot_every: int = 250):
         self.problem = problem
         if batch is None:
             ev = TransferEvaluator(problem)
@@ -73,6 +87,9 @@ class Campaign:
         self.tolerance = problem.refinement.accept_j_mod
         self.final_ev = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance)
         self.k = candidates_per_run or problem.refinement.candidates
+        # DE populations often collapse onto one local basin by the last generation; earlier
+        # populations still hold the spread the extremals were polished from
+        self.snapshot_every = snapshot_every
         self.on_generation = on_generation or (lambda restart, gen: None)
         self.should_stop = should_stop or (lambda: False)
         self.log = log or (lambda msg: None)
@@ -94,8 +111,11 @@ class Campaign:
                                        stagnation_window=d.stagnation_window,
                                        seed=d.seed + restart, self_adaptive=d.self_adaptive)
             gen = None
+            snapshots = []
             for gen in de.iterate(self.batch):
                 history.append((restart, gen.index, gen.best_cost, gen.median_cost))
+                if self.snapshot_every and gen.index and gen.index % self.snapshot_every == 0:
+                    snapshots.append((gen.population.copy(), gen.costs.copy()))
                 self.on_generation(restart, gen)
                 if self.should_stop():
                     cancelled = True
@@ -104,7 +124,8 @@ class Campaign:
             generations += de.generation
             self.log(f"restart {restart}: DE stopped at generation {gen.index} "
                      f"({gen.stop_reason or 'cancelled'}), best J_mod {gen.best_cost:.3e}")
-            cands = distinct_candidates(gen, 1 if cancelled else self.k)
+            cands = distinct_candidates(pooled(gen, snapshots), 1 if cancelled else self.k,
+                                        pool_fraction=1.0 if not snapshots else 1.0 / 3.0)
             if p.refinement.enabled and not cancelled:
                 cands = [r.chi for r in self.refine_many(cands)]
             for chi in cands:
