@@ -55,6 +55,8 @@ def main():
     ap.add_argument("--step", type=float, default=250.0)
     ap.add_argument("--tf-end", type=float, default=10000.0)
     ap.add_argument("--tol", type=float, default=1e-12)
+    ap.add_argument("--from-500n", type=float, default=None, metavar="THRUST_N",
+                    help="also continue the stored 500 N extremal in thrust to THRUST_N")
     ap.add_argument("--figure", default=os.path.join(_pool.ROOT, "docs", "figures",
                                                      "paper000-families"))
     args = ap.parse_args()
@@ -120,6 +122,20 @@ def main():
         u0, thrusts, on_point=lambda T, q: show_s(q, T))
     print("free-time thrust continuation:", free_stop, flush=True)
 
+    from500 = None
+    if args.from_500n:
+        p5 = catalogue.builtin("paper000-500N")
+        sh5 = structured.StructuredShooting(p5, tol=args.tol)
+        u5 = sh5.solve(structured.structure_from_chi(sh5, solutions.chi_of(
+            solutions.stored(p5.name)))).u
+        pts5, stop5 = structured.continue_structured(
+            lambda T: structured.StructuredShooting(continuation.with_thrust(p5, T), tol=args.tol),
+            u5, list(np.geomspace(500.0, args.from_500n, 25)), on_point=lambda T, q: show_s(q, T))
+        print("500 N extremal in thrust:", stop5, flush=True)
+        from500 = {"stop": stop5, "thrust_range_n": [pts5[0][0], pts5[-1][0]] if pts5 else None,
+                   "end": {"x7f": pts5[-1][1].evaluation.x7f, "tf_s": float(pts5[-1][1].chi[7]),
+                           "event_based_J_mod": pts5[-1][1].evaluation.j_mod} if pts5 else None}
+
     if args.figure:
         figure(args.figure, fam, fam500, [q for _, q in arc500],
                [(T, q) for T, q in free_thrust])
@@ -148,6 +164,7 @@ def main():
             "points": [{"thrust_n": T, "tf_s": float(q.chi[7]), "x7f": q.evaluation.x7f,
                         "residual_norm": q.residual_norm,
                         "event_based_J_mod": q.evaluation.j_mod} for T, q in free_thrust]},
+        "from_500N": from500,
         "wall_time_s": time.time() - t0}))
 
 
