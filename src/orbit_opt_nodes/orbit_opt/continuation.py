@@ -5,12 +5,13 @@ With t_f fixed the TPBVP is smooth: unknowns z = [lambda1..5_0, lambda7_0, x6_0]
 ~1e-13. The free-time condition H_f = 0 is then a scalar root of H(t_f) along the family,
 which avoids the kink of the H_f row at S(0) = 0 that floors free-time shooting near 1e-8.
 
-H is constant along an extremal and dx7f/dt_f = -H / c (envelope), so walking t_f down a
+H is constant along an extremal and dx7f/dt_f = H / (lambda7_f TU) (envelope), so walking t_f down a
 family from a free-time extremal shows what shorter transfers cost, and every sign change of
 H on the way is another free-time extremal.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -159,10 +160,8 @@ def _h_root(shooter, a: FamilyPoint, b: FamilyPoint, accept: float, h_tol: float
 
 
 def _halve_h(e: Evaluation) -> Evaluation:
-    import copy
-    e = copy.copy(e)
-    e.h_f = 0.5 * e.h_f
-    return e
+    """Illinois step: the retained end's H counts half, so regula falsi cannot stall."""
+    return dataclasses.replace(e, h_f=0.5 * e.h_f)
 
 
 def free_time_extremal(shooter: FixedTimeShooting, chi0, *, probe_s: float = 20.0,
@@ -254,84 +253,3 @@ def continue_thrust(problem: Problem, chi0, thrust_end_n: float, *, ratio: float
         log_step = min(abs(np.log(ratio)), log_step * 1.5)
     return out, "reached thrust end"
 
-
-def trace_arclength(shooter: FixedTimeShooting, chi0, *, direction: float = 1.0,
-                    ds: float = 0.05, max_ds: float = 0.2, min_ds: float = 1e-4,
-                    max_points: int = 400, tf_scale_s: float = 1000.0, accept: float = 1e-9,
-                    h_tol: float = 1e-12, on_point: Callable | None = None) -> Family:
-    """Pseudo-arclength continuation of the fixed-time family in w = [z, t_f / tf_scale_s].
-
-    Unlike trace_tf it passes folds (t_f turning points), where the family turns back to
-    shorter transfers on another branch. direction: initial sense of t_f (+1 longer).
-    Stops at the t_f bounds, after max_points, or when the corrector fails below min_ds.
-    """
-    lo, hi = shooter.problem.lower[7], shooter.problem.upper[7]
-    chi0 = np.asarray(chi0, float)
-    fam = Family()
-    a = shooter.solve(chi0[:7], chi0[7])
-    probe = chi0[7] + np.sign(direction) * 20.0
-    b = shooter.solve(a.z, probe)
-    if max(a.residual_norm, b.residual_norm) > accept:
-        fam.stop_reason = "start point does not converge"
-        return fam
-    on = on_point or (lambda p: None)
-    w = lambda p: np.r_[p.z, p.tf_s / tf_scale_s]  # noqa: E731
-    fam.points += [a, b]
-    on(a)
-    on(b)
-    while len(fam.points) < max_points:
-        p0, p1 = fam.points[-2], fam.points[-1]
-        t = w(p1) - w(p0)
-        t /= np.linalg.norm(t)
-        pred = w(p1) + ds * t
-
-        def res(v):
-            tf = v[7] * tf_scale_s
-            if not lo <= tf <= hi:
-                return np.full(shooter.n_psi + 2, _FAIL)
-            return np.r_[shooter.residuals(v[:7], tf), (v - pred) @ t]
-
-        r = least_squares(res, pred, method="lm", diff_step=1e-8, xtol=1e-15, ftol=1e-15,
-                          gtol=1e-15, max_nfev=300)
-        v = r.x
-        tf = float(np.clip(v[7] * tf_scale_s, lo, hi))
-        new = shooter.solve(v[:7], tf, max_nfev=50)
-        if new.residual_norm > accept or np.linalg.norm(w(new) - w(p1)) > 3 * ds:
-            ds /= 2.0
-            if ds >= min_ds:
-                continue
-            # S touching zero (an arc being born) is a sqrt-type point of the family: jump
-            # over it in t_f, in the current sense, and restart the tangent there.
-            sense = np.sign(t[7]) or 1.0
-            new = None
-            for jump_s in (50.0, 150.0, 400.0, 1000.0):
-                tf = float(np.clip(p1.tf_s + sense * jump_s, lo, hi))
-                cand = shooter.solve(p1.z, tf, max_nfev=800)
-                if cand.residual_norm <= accept:
-                    new = cand
-                    break
-            if new is None:
-                fam.stop_reason = f"corrector failed below ds {min_ds} at t_f {p1.tf_s:.1f} s"
-                return fam
-            fam.points.append(new)
-            on(new)
-            b = shooter.solve(new.z, new.tf_s + sense * 20.0)
-            if b.residual_norm > accept:
-                fam.stop_reason = f"no tangent after a jump at t_f {new.tf_s:.1f} s"
-                return fam
-            fam.points.append(b)
-            on(b)
-            ds = 0.05
-            continue
-        if abs(p1.h) > h_tol and abs(new.h) > h_tol and np.sign(new.h) != np.sign(p1.h):
-            root = _h_root(shooter, p1, new, accept, h_tol)
-            if root is not None:
-                fam.free_time.append(root)
-        fam.points.append(new)
-        on(new)
-        if tf in (lo, hi):
-            fam.stop_reason = "reached a t_f bound"
-            return fam
-        ds = min(max_ds, ds * 1.3)
-    fam.stop_reason = "max points"
-    return fam
