@@ -60,6 +60,14 @@ class FixedTimeShooting:
             return np.full(self.n_psi + 1, _FAIL)
         return np.r_[e.residuals[:self.n_psi], np.linalg.norm(z[:6]) - 1.0]
 
+    def solve_first(self, guesses, tf_s: float, accept: float) -> FamilyPoint:
+        """Solve from each guess in turn until one converges; the last attempt otherwise."""
+        for z0 in guesses:
+            pt = self.solve(z0, tf_s)
+            if pt.residual_norm <= accept:
+                break
+        return pt
+
     def solve(self, z0, tf_s: float, max_nfev: int = 400) -> FamilyPoint:
         z0 = np.array(z0, float)
         z0[:6] /= np.linalg.norm(z0[:6])
@@ -93,10 +101,8 @@ def trace_tf(shooter: FixedTimeShooting, chi0, tf_end_s: float, step_s: float = 
     prev = None
     while (tf_end_s - pt.tf_s) * direction > 1e-9:
         tf = pt.tf_s + direction * min(step, abs(tf_end_s - pt.tf_s))
-        guess = pt.z if prev is None else pt.z + (pt.z - prev.z) * (tf - pt.tf_s) / (pt.tf_s - prev.tf_s)
-        new = shooter.solve(guess, tf)
-        if new.residual_norm > accept:
-            new = shooter.solve(pt.z, tf)
+        guess = pt.z if prev is None else _secant(prev, pt, tf)
+        new = shooter.solve_first((guess, pt.z), tf, accept)
         if new.residual_norm > accept:
             step /= 2.0
             if step >= min_step_s:
@@ -142,9 +148,7 @@ def _h_root(shooter, a: FamilyPoint, b: FamilyPoint, accept: float, h_tol: float
         if not lo < t < hi:
             t = 0.5 * (a.tf_s + b.tf_s)
         w = (t - a.tf_s) / (b.tf_s - a.tf_s)
-        c = shooter.solve(a.z + w * (b.z - a.z), t)
-        if c.residual_norm > accept:
-            c = shooter.solve(a.z if w < 0.5 else b.z, t)
+        c = shooter.solve_first((a.z + w * (b.z - a.z), a.z if w < 0.5 else b.z), t, accept)
         if c.residual_norm > accept:
             return best
         if best is None or abs(c.h) < abs(best.h):
@@ -159,6 +163,11 @@ def _h_root(shooter, a: FamilyPoint, b: FamilyPoint, accept: float, h_tol: float
     return best
 
 
+def _secant(a: FamilyPoint, b: FamilyPoint, tf_s: float) -> np.ndarray:
+    """z at tf_s on the line through two family points (the predictor)."""
+    return b.z + (b.z - a.z) * (tf_s - b.tf_s) / (b.tf_s - a.tf_s)
+
+
 def _halve_h(e: Evaluation) -> Evaluation:
     """Illinois step: the retained end's H counts half, so regula falsi cannot stall."""
     return dataclasses.replace(e, h_f=0.5 * e.h_f)
@@ -166,13 +175,14 @@ def _halve_h(e: Evaluation) -> Evaluation:
 
 def free_time_extremal(shooter: FixedTimeShooting, chi0, *, probe_s: float = 20.0,
                        max_step_s: float = 500.0, accept: float = 1e-9, h_tol: float = 1e-12,
-                       max_iter: int = 60) -> FamilyPoint | None:
+                       max_iter: int = 60, start: FamilyPoint | None = None) -> FamilyPoint | None:
     """From chi0 (any t_f), walk its fixed-time family to a zero of H by secant steps.
 
+    start: chi0 already solved at its t_f (saves solving it again).
     Returns None if the family cannot be followed or H has no zero within the t_f bounds.
     """
     lo, hi = shooter.problem.lower[7], shooter.problem.upper[7]
-    a = shooter.solve(np.asarray(chi0, float)[:7], float(chi0[7]))
+    a = start or shooter.solve(np.asarray(chi0, float)[:7], float(chi0[7]))
     if a.residual_norm > accept:
         return None
     if abs(a.h) <= h_tol:
@@ -194,10 +204,7 @@ def free_time_extremal(shooter: FixedTimeShooting, chi0, *, probe_s: float = 20.
         t = float(np.clip(t, lo, hi))
         if t == b.tf_s:
             return None
-        guess = b.z + (b.z - a.z) * (t - b.tf_s) / (b.tf_s - a.tf_s)
-        c = shooter.solve(guess, t)
-        if c.residual_norm > accept:
-            c = shooter.solve(b.z, t)
+        c = shooter.solve_first((_secant(a, b, t), b.z), t, accept)
         step = t - b.tf_s
         while c.residual_norm > accept and abs(step) > 5.0:
             step /= 2.0
@@ -209,9 +216,7 @@ def free_time_extremal(shooter: FixedTimeShooting, chi0, *, probe_s: float = 20.
 
 
 def with_thrust(problem: Problem, thrust_n: float) -> Problem:
-    q = problem.copy()
-    q.spacecraft.max_thrust_n = float(thrust_n)
-    return q
+    return problem.with_overrides([f"spacecraft.max_thrust_n={float(thrust_n)!r}"])
 
 
 def continue_thrust(problem: Problem, chi0, thrust_end_n: float, *, ratio: float = 0.97,
@@ -238,9 +243,7 @@ def continue_thrust(problem: Problem, chi0, thrust_end_n: float, *, ratio: float
         t_new = t_now * np.exp(sign * min(log_step, abs(np.log(thrust_end_n / t_now))))
         sh = FixedTimeShooting(with_thrust(problem, t_new), tol)
         guess = pt.z if prev is None else 2 * pt.z - prev.z
-        new = sh.solve(guess, tf)
-        if new.residual_norm > accept:
-            new = sh.solve(pt.z, tf)
+        new = sh.solve_first((guess, pt.z), tf, accept)
         if new.residual_norm > accept:
             log_step /= 2.0
             if log_step < abs(np.log(min_ratio)):

@@ -13,9 +13,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
+from .continuation import FixedTimeShooting, free_time_extremal
 from .cost import J_PENALTY, Evaluation, TransferEvaluator
 from .problems import Problem
 from .propagate import Status
+from .structured import StructuredShooting, structure_from_chi
 
 
 @dataclass
@@ -152,20 +154,14 @@ class Refiner:
         """Free-time shooting with this point's switching structure fixed (structured.py):
         smooth, so it converges where the event-based system kinks. Kept only if the
         structure checks out (S of the right sign on every arc)."""
-        from .structured import StructuredShooting, structure_from_chi
         sh = StructuredShooting(self.problem, self.ev.tol)
         u0 = structure_from_chi(sh, chi)
         if u0 is None:
             return None, 0
-        calls = [0]
-        inner = sh.residuals
-
-        def counted(u):
-            calls[0] += 1
-            return inner(u)
-        sh.residuals = counted
+        calls = _count_residual_calls(sh)
         pt = sh.solve(u0)
-        if pt.violation is not None or not np.all(pt.chi >= self.lo) or not np.all(pt.chi <= self.hi):
+        inside = np.all(pt.chi >= self.lo) and np.all(pt.chi <= self.hi)
+        if pt.violation is not None or not inside:
             return None, calls[0]
         return pt.chi, calls[0]
 
@@ -175,18 +171,11 @@ class Refiner:
         The free-time system floors near 1e-8 at its S(0)/S(t_f) kinks; with t_f fixed the
         7 x 7 system is smooth and reaches ~1e-13 (see continuation.py).
         """
-        from .continuation import FixedTimeShooting, free_time_extremal
         sh = FixedTimeShooting(self.problem, self.ev.tol)
-        calls = [0]
-        inner = sh.residuals
-
-        def counted(z, tf_s):
-            calls[0] += 1
-            return inner(z, tf_s)
-        sh.residuals = counted
+        calls = _count_residual_calls(sh)
         chi = np.asarray(chi, float)
         here = sh.solve(chi[:7], float(chi[7]))
-        found = [here, free_time_extremal(sh, chi, max_step_s=100.0)]
+        found = [here, free_time_extremal(sh, chi, max_step_s=100.0, start=here)]
         # Just past a free-time extremal that ends at a switch, the family ends on a coast,
         # where H = 0 holds identically; LM converges there while it stalls at the kink.
         for d in (10.0, 30.0, 100.0, 300.0):
@@ -194,3 +183,15 @@ class Refiner:
                 found.append(sh.solve(here.z, float(chi[7]) + d))
         best = min((p for p in found if p is not None), key=lambda p: p.evaluation.j_mod)
         return best.chi, calls[0]
+
+
+def _count_residual_calls(shooter) -> list:
+    """Wrap shooter.residuals so each call is counted; returns the one-element counter."""
+    calls = [0]
+    inner = shooter.residuals
+
+    def counted(*args):
+        calls[0] += 1
+        return inner(*args)
+    shooter.residuals = counted
+    return calls

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from .archive import Archive
-from .cost import Evaluation, TransferEvaluator
+from .cost import J_PENALTY, Evaluation, TransferEvaluator
 from .de import DifferentialEvolution, Generation
 from .problems import Problem
 from .refine import Refiner
@@ -34,7 +34,8 @@ class CampaignResult:
 
 def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2,
                         pool_fraction: float = 1.0) -> list:
-    """k distinct individuals spread evenly over the rank order of the final population.
+    """k distinct individuals spread evenly over the rank order of a population (the final one,
+    or the final one pooled with earlier snapshots).
 
     Distinct: at least min_dist apart (bound-normalised) from every better one kept; only the
     best pool_fraction of the distinct ones are eligible (for pooled snapshots). Spread
@@ -45,7 +46,7 @@ def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2,
     order = np.argsort(gen.costs)
     distinct = []
     for i in order:
-        if not np.isfinite(gen.costs[i]) or gen.costs[i] >= 1e3:
+        if not np.isfinite(gen.costs[i]) or gen.costs[i] >= J_PENALTY:
             break
         x = gen.population[i]
         if all(np.max(np.abs((x - gen.population[j]) / span)) > min_dist for j in distinct):

@@ -82,9 +82,6 @@ class StructuredShooting:
         return np.r_[z, tf * self.tu]
 
     # ---- propagation --------------------------------------------------------------------------
-    def _S(self, y) -> float:
-        return float(self._diag(np.asarray(y, float), pars=np.array([0.0, self.problem.c, 0.0]))[1])
-
     def propagate(self, u):
         """(y_f, [S at each switch]) or None if a guard fired or the times are not ordered."""
         z, tf, sw = self._split(u)
@@ -102,7 +99,7 @@ class StructuredShooting:
             if oc != _TIME_LIMIT or not np.all(np.isfinite(ta.state)):
                 return None
             if k < len(times) - 2:
-                s_at.append(self._S(ta.state))
+                s_at.append(self.ev.prop.switching(ta.state))
         return np.array(ta.state), np.array(s_at)
 
     def residuals(self, u) -> np.ndarray:
@@ -118,8 +115,7 @@ class StructuredShooting:
         r += [lam[i] for i in range(6) if not ev.constrained[i]]
         r += list(s_at)
         if self.free_time:
-            h = self._diag(y_f, pars=np.array([self.problem.u_max, self.problem.c, 1.0]))[0]
-            r.append(float(h))
+            r.append(float(self.ev.prop.diagnostics(y_f, throttle=1.0)[0]))
         r.append(np.linalg.norm(z[:6]) - 1.0)
         return np.array(r, float)
 

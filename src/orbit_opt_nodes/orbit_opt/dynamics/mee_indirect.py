@@ -69,7 +69,7 @@ def build_system() -> MEEIndirectSystem:
     h0 = lam[5] * drift[5]
     S = norm_btl / x7 + lam[6] / c
     # Same function as sum(lam_i x_i'), because lam^T B d = -|B^T lam| for the optimal d; this
-    # form differentiates into a ~40 % smaller expression graph (426 vs 742 nodes), so faster steps.
+    # form differentiates into a ~40 % smaller graph (heyoka decomposition 431 vs 747), so faster steps.
     H = h0 - u * S
     lamdot = [-hy.diff(H, xi) for xi in x]
     return MEEIndirectSystem(x=x, lam=lam, rhs=xdot + lamdot, hamiltonian=H,
