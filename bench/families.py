@@ -62,7 +62,7 @@ def main():
     args = ap.parse_args()
     t0 = time.time()
     p = catalogue.builtin("paper000-global")
-    rec = solutions.stored(p.name)
+    rec = solutions.stored(p.name, 1)   # the DE-found extremal (t_f 38 948 s)
     sh = continuation.FixedTimeShooting(p, tol=args.tol)
 
     def show_s(q, thrust=None):
@@ -127,7 +127,7 @@ def main():
         p5 = catalogue.builtin("paper000-500N")
         sh5 = structured.StructuredShooting(p5, tol=args.tol)
         u5 = sh5.solve(structured.structure_from_chi(sh5, solutions.chi_of(
-            solutions.stored(p5.name)))).u
+            solutions.stored(p5.name, 2)))).u   # the DE-found 10-burn extremal
         pts5, stop5 = structured.continue_structured(
             lambda T: structured.StructuredShooting(continuation.with_thrust(p5, T), tol=args.tol),
             u5, list(np.geomspace(500.0, args.from_500n, 25)), on_point=lambda T, q: show_s(q, T))

@@ -11,7 +11,7 @@ from orbit_opt import catalogue, continuation, solutions
 from orbit_opt.refine import Refiner
 
 P = catalogue.builtin("paper000-global")
-REC = solutions.stored("paper000-global")
+REC = solutions.stored("paper000-global", 1)   # the DE-found extremal (16 s final coast)
 CHI = solutions.chi_of(REC)
 
 

@@ -5,7 +5,7 @@ import pytest
 from orbit_opt import catalogue, continuation, solutions, structured
 
 P = catalogue.builtin("paper000-global")
-REC = solutions.stored("paper000-global")
+REC = solutions.stored("paper000-global", 1)   # the DE-found extremal (16 s final coast)
 CHI = solutions.chi_of(REC)
 
 

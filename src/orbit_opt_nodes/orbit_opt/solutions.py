@@ -48,6 +48,18 @@ def save(record: dict, k: int = 0, directory: str = SOLUTIONS_DIR) -> str:
     return path
 
 
+def save_as_main(record: dict, directory: str = SOLUTIONS_DIR) -> str:
+    """Store record as <problem>.json; an existing main solution moves to the next free
+    <problem>.<k>.json, so nothing stored is lost."""
+    main = os.path.join(directory, record["problem"] + ".json")
+    if os.path.exists(main):
+        k = 1
+        while os.path.exists(os.path.join(directory, f"{record['problem']}.{k}.json")):
+            k += 1
+        os.replace(main, os.path.join(directory, f"{record['problem']}.{k}.json"))
+    return save(record, 0, directory)
+
+
 def load_all(directory: str = SOLUTIONS_DIR) -> list[dict]:
     out = []
     for path in sorted(glob.glob(os.path.join(directory, "*.json"))):
@@ -58,9 +70,10 @@ def load_all(directory: str = SOLUTIONS_DIR) -> list[dict]:
     return out
 
 
-def stored(problem_name: str, directory: str = SOLUTIONS_DIR) -> dict:
-    """The main stored solution of a problem (<problem>.json)."""
+def stored(problem_name: str, k: int = 0, directory: str = SOLUTIONS_DIR) -> dict:
+    """A stored solution of a problem: the main one (<problem>.json) or extra k."""
+    name = problem_name + (f".{k}" if k else "") + ".json"
     for rec in load_all(directory):
-        if rec["_file"] == problem_name + ".json":
+        if rec["_file"] == name:
             return rec
-    raise KeyError(f"no stored solution for {problem_name!r}")
+    raise KeyError(f"no stored solution {name!r}")

@@ -384,6 +384,26 @@ def trace_tf_arclength(problem: Problem, chi0, *, direction: float = 1.0, ds: fl
             # the structure changes here: repair at this t_f and restart the tangent
             direction = np.sign(v[-1] - v1[-1]) or direction
             new = restart(tf_s, pt.u)
+            if new is None and pt.violation is not None:
+                # A birth can be a fold: the branch with the new arc exists only on the near
+                # side, where it meets the old one. Insert the arc at the last accepted t_f
+                # and go back.
+                tf_prev = v1[-1] * tf_scale_s
+                sh.tf_fixed_tu = tf_prev / sh.tu
+                arc, t_arc, _ = pt.violation
+                u_new = insert_arc(sh, v1[:-1], arc, t_arc, half_width_s=5.0)
+                direction = -direction
+                new = restart(tf_prev + direction * 40.0, u_new)
+                if new is None:
+                    direction = -direction
+            for ahead in (30.0, 80.0):
+                if new is not None:
+                    break
+                # an arc dies (maybe while another is born): the branch without the short
+                # arc starts a little further on; _solve_checked inserts the new one
+                tf_next = tf_s + direction * ahead
+                sh.tf_fixed_tu = tf_next / sh.tu
+                new = restart(tf_next, remove_short_arcs(sh, pt.u, min_length_s=30.0))
             if new is None:
                 return out, f"structure repair failed at t_f {tf_s:.1f} s"
             hist = new
