@@ -114,7 +114,8 @@ def part_families(out, thrust, p, found, save, k=0):
              if (tfs[i] - tfs[i - 1]) * (tfs[i + 1] - tfs[i]) < 0]
     hs = np.array([q.evaluation.h_f for _, q in pts])
     res = {"points": len(pts), "stop": why, "t_f_turning_points_s": folds,
-           "H_range": [float(hs.min()), float(hs.max())]}
+           "H_range": [float(np.nanmin(hs)), float(np.nanmax(hs))],
+           "event_based_failures": int(np.sum(~np.isfinite(hs)))}
     # the last stretch before H = 0, where a final coast would be born
     tf_end, q_end = pts[-1]
     res["end"] = {"tf_s": tf_end, "x7f": q_end.evaluation.x7f, "H": q_end.evaluation.h_f}
@@ -148,11 +149,11 @@ def part_families(out, thrust, p, found, save, k=0):
     print(f"family: {len(pts)} points, stop: {why}; t_f turning points {folds}", flush=True)
 
 
-def part_10n(out, seed):
+def part_10n(out, seed, path):
     t0 = time.time()
     p = catalogue.builtin("paper000-10N")
     s0 = 0.002
-    sh = mintime.MinTimeShooting(p, target_mee=mintime.target_path(p, s0))
+    sh = mintime.MinTimeShooting(p, target_mee=mintime.target_path(p, s0, path))
     tf_guess = 3000.0 * s0 * 10.9e3 / 10.0
     start = mintime.multistart(sh, (0.5 * tf_guess, 1.5 * tf_guess), n_solve=20, seed=seed)
     if not start:
@@ -168,11 +169,11 @@ def part_10n(out, seed):
             print(f"  10 N target path s {s:.4f}: t_f {q.tf_s / 86400:.3f} d, x7f {q.x7f:.4f}",
                   flush=True)
 
-    pts, why = mintime.continue_target(p, z, s0, 1.0, x6_0=q0.x6_0, on_point=on)
+    pts, why = mintime.continue_target(p, z, s0, 1.0, x6_0=q0.x6_0, on_point=on, path=path)
     s_end, q = pts[-1]
     fsh = mintime.MinTimeShooting(p, x6_0=q0.x6_0)
     r_min, r_max = fsh.radius_range_km(q.z)
-    res = {"stop": why, "points": len(pts), "s_end": s_end, "tf_s": q.tf_s,
+    res = {"path": path, "stop": why, "points": len(pts), "s_end": s_end, "tf_s": q.tf_s,
            "tf_d": q.tf_s / 86400.0, "x7f": q.x7f, "residual_norm": q.residual_norm,
            "lambda0": q.lambda0, "lambda6_0": q.lambda6_0, "x6_0_rad": q.x6_0,
            "revolutions": fsh.revolutions(q.z), "r_min_km": r_min, "r_max_km": r_max,
@@ -191,15 +192,18 @@ def main():
     ap.add_argument("--start", type=int, default=0, help="which min-time extremal (shortest 0)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--save", action="store_true")
+    ap.add_argument("--path", default="edelbaum", choices=["edelbaum", "linear"],
+                    help="10 N: intermediate targets along Edelbaum's path or linear in MEE")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     t0 = time.time()
     out = {}
-    p, found = part_min_time(out, args.thrust, args.seed)
+    if parts & {"mintime", "families"}:
+        p, found = part_min_time(out, args.thrust, args.seed)
     if "families" in parts and len(found) > args.start:
         part_families(out, args.thrust, p, found, args.save, args.start)
     if "10n" in parts:
-        part_10n(out, args.seed)
+        part_10n(out, args.seed, args.path)
     out["seconds"] = round(time.time() - t0, 1)
     print(json.dumps(out, default=float))
 
