@@ -87,6 +87,7 @@ def test_min_fuel_family_from_min_time_reaches_the_stored_extremal(found):
     _, pts = found
     p = P.with_overrides(["bounds.tf_s=[10000.0, 40000.0]"])
     fam, why = mintime.min_fuel_family(p, pts[0], max_points=1000)
+    assert why.startswith("H -> 0"), why
     tfs = np.array([tf for tf, _ in fam])
     turns = [tfs[i] for i in range(1, len(tfs) - 1)
              if (tfs[i] - tfs[i - 1]) * (tfs[i + 1] - tfs[i]) < 0]

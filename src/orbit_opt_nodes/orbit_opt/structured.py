@@ -310,6 +310,11 @@ def _solve_checked(sh, u, accept, max_repairs: int = 4):
     return None
 
 
+def _h_end(sh, u) -> float:
+    out = sh.propagate(u)
+    return float("nan") if out is None else float(sh.ev.prop.diagnostics(out[0], 1.0)[0])
+
+
 def trace_tf_arclength(problem: Problem, chi0, *, direction: float = 1.0, ds: float = 0.05,
                        max_ds: float = 0.3, min_ds: float = 1e-5, max_points: int = 500,
                        tol: float = 1e-12, accept: float = 1e-10, tf_scale_s: float = 1000.0,
@@ -380,6 +385,11 @@ def trace_tf_arclength(problem: Problem, chi0, *, direction: float = 1.0, ds: fl
         sh.tf_fixed_tu = tf_s / sh.tu
         pt = sh.point(v[:-1])
         short = len(remove_short_arcs(sh, pt.u)) != len(pt.u)
+        if pt.violation is not None and pt.violation[0] == pt.n_switch and \
+                abs(_h_end(sh, pt.u)) < 1e-4:
+            # S(t_f) = -H/u_max: the last burn ends where H reaches 0, and beyond it a final
+            # coast (the free-time degeneracy) would be born; the free-time extremal is here
+            return out, f"H -> 0 at t_f {v1[-1] * tf_scale_s:.1f} s (free-time end)"
         if pt.violation is not None or short:
             # the structure changes here: repair at this t_f and restart the tangent
             direction = np.sign(v[-1] - v1[-1]) or direction
