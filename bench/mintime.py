@@ -109,6 +109,10 @@ def part_families(out, thrust, p, found, save, k=0):
                   f"{q.evaluation.h_f:.2e}, {q.n_switch} switches", flush=True)
 
     pts, why = mintime.min_fuel_family(p, found[k], on_point=on, max_points=1000)
+    if not pts:
+        out[f"families_{thrust:g}N"] = {"points": 0, "stop": why}
+        print(f"family: no points ({why})", flush=True)
+        return
     tfs = np.array([tf for tf, _ in pts])
     folds = [float(tfs[i]) for i in range(1, len(tfs) - 1)
              if (tfs[i] - tfs[i - 1]) * (tfs[i + 1] - tfs[i]) < 0]

@@ -360,7 +360,9 @@ def min_fuel_family(problem: Problem, pt: MinTimePoint, *, delta_s: float = 5.0,
     start = _solve_checked(ss, u0, trace_kw.get("accept", 1e-10))
     if start is None:
         return [], "no min-fuel extremal with one short coast next to the min-time one"
-    return trace_tf_arclength(problem, start.chi, direction=1.0, tol=tol, **trace_kw)
+    # the start's structure as solved: an event-based re-derivation can miss the short coast
+    return trace_tf_arclength(problem, start.chi, direction=1.0, tol=tol, u0=start.u,
+                              **trace_kw)
 
 
 def free_time_from(problem: Problem, tf_s: float, u_fixed, tol: float = 1e-13):

@@ -318,11 +318,13 @@ def _h_end(sh, u) -> float:
 def trace_tf_arclength(problem: Problem, chi0, *, direction: float = 1.0, ds: float = 0.05,
                        max_ds: float = 0.3, min_ds: float = 1e-5, max_points: int = 500,
                        tol: float = 1e-12, accept: float = 1e-10, tf_scale_s: float = 1000.0,
-                       on_point: Callable | None = None) -> tuple[list, str]:
+                       on_point: Callable | None = None, u0=None) -> tuple[list, str]:
     """Pseudo-arclength continuation in t_f of fixed-time structured extremals.
 
     Passes folds (t_f turning points) and arc births (a wrong-sign S inserts an arc, after
-    which the tangent restarts). Returns (list of (t_f s, StructuredPoint), stop reason).
+    which the tangent restarts). The start structure comes from an event-based propagation
+    of chi0 unless u0 (fixed-time layout at chi0's t_f) gives it. Returns (list of
+    (t_f s, StructuredPoint), stop reason).
     """
     lo, hi = problem.lower[7], problem.upper[7]
     chi0 = np.asarray(chi0, float)
@@ -340,7 +342,8 @@ def trace_tf_arclength(problem: Problem, chi0, *, direction: float = 1.0, ds: fl
         sh.tf_fixed_tu = tf_s / sh.tu
         return sh.residuals(v[:-1])
 
-    u0 = structure_from_chi(sh, chi0)
+    if u0 is None:
+        u0 = structure_from_chi(sh, chi0)
     if u0 is None:
         return [], "no powered arc in the start point"
     out = []
