@@ -137,7 +137,8 @@ def part_families(out, thrust, p, found, save, k=0):
         res["free_time_extremal"] = {
             "structured_residual": ft.residual_norm, "violation": ft.violation,
             "tf_s": e.tf_s, "x7f": e.x7f, "powered_arcs": e.powered_arcs, "J_mod": e.j_mod,
-            "max_residual": float(np.max(np.abs(e.residuals))), "H_f": e.h_f}
+            "max_residual": float(np.max(np.abs(e.residuals))), "H_f": e.h_f,
+            "chi": [float(v) for v in chi]}
         print(f"free-time extremal: t_f {e.tf_s:.1f} s, x7f {e.x7f:.6f}, {e.powered_arcs} "
               f"arcs, J_mod {e.j_mod:.1e} (event-based, tol 1e-13)", flush=True)
         if save:
