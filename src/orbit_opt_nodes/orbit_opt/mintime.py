@@ -1,4 +1,5 @@
-"""Minimum-time extremals (thrust always on) and their continuation in thrust.
+"""Minimum-time extremals (thrust always on), their continuation (in thrust, on the target
+orbit) and the fixed-time min-fuel families that leave them.
 
 A single powered arc from departure to arrival is what paper 000 reports for transfer 4
 (10651 s at 1000 N) and for the 10 N case (12.71 d). The mass costate does not act on the
@@ -9,8 +10,9 @@ lambda7_f = -c lambda0 / u_max, and S > 0 on the whole arc, which is checked, no
 
 Two layouts (times in TU, costates unit norm):
 - free departure longitude: z = [lambda1..5_0, x6_0, t_f], lambda6_0 = 0 (transversality);
-- fixed departure longitude x6_0: z = [lambda1..6_0, t_f] (smooth in thrust: with x6_0 free,
-  the optimum over departure longitude can fold as the number of revolutions grows).
+- fixed departure longitude x6_0: z = [lambda1..6_0, t_f]. With x6_0 free the optimum over
+  the departure longitude folds as revolutions are added (measured at 10 N, s = 0.048 on the
+  target path); held fixed, the same continuation runs through to the real target.
 Residuals: [psi, lambda_i,f of the free final elements, |lambda_0| - 1].
 """
 from __future__ import annotations
