@@ -45,14 +45,8 @@ PAPER_10N = (12.71 * 86400.0, 0.0666)
 
 
 def h_along_arc(sh, z, n=200):
-    """max |H + lambda0| along the min-time arc (lambda7 with lambda7(t_f) = 0)."""
-    _, _, tf = sh.split(z)
-    grid = np.linspace(0.0, tf, n)
-    ys = sh.propagate(z, grid).copy()
-    ys[:, 13] -= sh.propagate(z)[13]
-    d = sh._diag(ys.T.copy(), pars=np.repeat(
-        np.array([[sh.problem.u_max], [sh.problem.c], [1.0]]), n, axis=1))
-    return d[0]
+    """H along the min-time arc with lambda7(t_f) = 0 (it should be -lambda0 throughout)."""
+    return sh.on_arc(z, -float(sh.propagate(z)[13]), n)[2][0]
 
 
 def crossings(p, pts, tf_s):
@@ -145,8 +139,8 @@ def part_families(out, thrust, p, found, save, k=0):
             best = solutions.stored(free_name)
             if e.j_mod <= 1e-10 and e.x7f > best["x7f"] + 1e-9:
                 rec = solutions.solution_record(pg.name, chi, e, ev.residual_names, 1e-13, extra={
-                    "source": f"bench/mintime.py: min-time extremal at {thrust:g} N (multistart) -> "
-                              "fixed-time min-fuel family (structured pseudo-arclength) -> "
+                    "source": f"bench/mintime.py: min-time extremal at {thrust:g} N "
+                              "(multistart) -> fixed-time min-fuel family (structured pseudo-arclength) -> "
                               "H = 0 -> free-time structured shooting at tol 1e-13"})
                 res["saved"] = solutions.save_as_main(rec)
     res["seconds"] = round(time.time() - t0, 1)
@@ -165,7 +159,7 @@ def part_10n(out, seed, path):
         out["min_time_10N"] = {"stop": "no start found"}
         return
     q0 = start[0]
-    z = np.r_[q0.z[:5], 0.0, q0.z[6]]
+    z = sh.fixed_departure_z(q0.z)
     n = [0]
 
     def on(s, q):

@@ -60,7 +60,7 @@ def test_min_time_arc_is_not_a_min_fuel_extremal(found):
 
 def test_fixed_departure_thrust_continuation(found):
     sh, pts = found
-    fsh, z = sh.fixed_departure(pts[1].z)
+    z = sh.fixed_departure_z(pts[1].z)
     out, why = mintime.continue_min_time(P, z, 950.0, x6_0=pts[1].x6_0)
     assert why == "reached the end"
     tfs = [q.tf_s for _, q in out]

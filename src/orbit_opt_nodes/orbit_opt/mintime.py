@@ -109,9 +109,8 @@ class MinTimeShooting:
 
     def residuals(self, z) -> np.ndarray:
         y = self.propagate(z)
-        n = 7
         if y is None:
-            return np.full(n, _FAIL)
+            return np.full(self.ev.n_residuals, _FAIL)   # 6 end conditions + the norm
         x, lam = y[:7], y[7:]
         ev = self.ev
         r = [x[i] - ev.target_mee[i] for i in range(6) if ev.constrained[i]]
@@ -158,23 +157,32 @@ class MinTimeShooting:
         return MinTimePoint(z, x6, tf * self.tu, res, float(y_f[6]), float(lambda0),
                             float(lam[5]), s_min, t_min, chi)
 
-    def _s_fuel_min(self, z, lam7_shift: float, n: int = 4000):
-        """Minimum over the arc's interior of S = |B^T lambda|/x7 + lambda7/c (min-fuel
-        reading, lambda7 shifted), with the costate scaled as in chi (unit [l1..5, l7])."""
+    def on_arc(self, z, lam7_0: float = 0.0, n: int = 4000):
+        """(grid TU, states, diagnostics [H, S, H0, btl] at full thrust) on n points of the
+        arc, with lambda7 started at lam7_0 (it does not act on the trajectory)."""
         _, _, tf = self.split(z)
         grid = np.linspace(0.0, tf, n)
         ys = self.propagate(z, grid)
         if ys is None:
-            return float("nan"), float("nan")
+            return grid, None, None
         ys = ys.copy()
-        ys[:, 13] += lam7_shift
-        s = self._diag(ys.T.copy(), pars=np.repeat(
-            np.array([[0.0], [self.problem.c], [0.0]]), n, axis=1))[1]
+        ys[:, 13] += lam7_0
+        pars = np.array([[self.problem.u_max], [self.problem.c], [1.0]])
+        d = self._diag(ys.T.copy(), pars=np.repeat(pars, n, axis=1))
+        return grid, ys, d
+
+    def _s_fuel_min(self, z, lam7_shift: float):
+        """Minimum over the arc's interior of S = |B^T lambda|/x7 + lambda7/c (min-fuel
+        reading, lambda7 shifted), with the costate scaled as in chi (unit [l1..5, l7])."""
+        grid, ys, d = self.on_arc(z, lam7_shift)
+        if ys is None:
+            return float("nan"), float("nan")
+        s = d[1]
         scale = np.linalg.norm(np.r_[ys[0, 7:12], ys[0, 13]])
         k = 1 + int(np.argmin(s[1:-1]))
         return float(s[k] / scale), float(grid[k] * self.tu)
 
-    def fuel_start(self, z, n: int = 4000) -> tuple[np.ndarray, float]:
+    def fuel_start(self, z) -> tuple[np.ndarray, float]:
         """Where the fixed-time min-fuel family leaves this min-time extremal.
 
         Returns (chi, t_s): chi with lambda7 shifted so that the min-fuel switching function
@@ -186,11 +194,8 @@ class MinTimeShooting:
             raise ValueError("fuel_start needs the free-departure layout")
         lam, x6, tf = self.split(z)
         lam7_time0 = -float(self.propagate(z)[13])          # lambda7(t_f) = 0
-        grid = np.linspace(0.0, tf, n)
-        ys = self.propagate(z, grid).copy()
-        ys[:, 13] += lam7_time0
-        S = self._diag(ys.T.copy(), pars=np.repeat(
-            np.array([[0.0], [self.problem.c], [0.0]]), n, axis=1))[1]
+        grid, _, d = self.on_arc(z, lam7_time0)
+        S = d[1]
         k = 1 + int(np.argmin(S[1:-1]))
         raw = np.r_[lam[:5], lam7_time0 - self.problem.c * float(S[k])]
         return np.r_[raw / np.linalg.norm(raw), x6, tf * self.tu], float(grid[k] * self.tu)
@@ -209,13 +214,10 @@ class MinTimeShooting:
         return float((self.propagate(z)[5] - x6) / (2 * np.pi))
 
     # ---- layouts ------------------------------------------------------------------------------
-    def fixed_departure(self, z) -> tuple["MinTimeShooting", np.ndarray]:
-        """The same extremal in the fixed-departure layout."""
-        lam, x6, tf = self.split(z)
-        sh = copy.copy(self)
-        sh._ta = copy.copy(self._ta)
-        sh.x6_fixed = x6
-        return sh, np.r_[lam / np.linalg.norm(lam), tf]
+    def fixed_departure_z(self, z) -> np.ndarray:
+        """The same extremal's unknowns in the fixed-departure layout (x6_0 = its own)."""
+        lam, _, tf = self.split(z)
+        return np.r_[lam / np.linalg.norm(lam), tf]
 
 
 def target_path(problem: Problem, s: float, path: str = "edelbaum") -> np.ndarray:
