@@ -6,16 +6,17 @@ Residual (eq. 47): [r(tf) - r_f, v(tf) - v_f, lambda_m(tf)] (energy: the first s
 
 Dynamics, costates and the switching events are those of dynamics/cartesian.py with
 gravity="cr3bp" (eqs. 31-41), propagated by indirect/propagate.LegPropagator (heyoka, rho
-events located inside the Taylor steps, so 0.02-TU arcs are seen). Newton is MINPACK hybrd
-(scipy root) on forward-difference Jacobians of the exact propagation.
+events located inside the Taylor steps, so 0.02-TU arcs are seen). The Newton solves, the
+fuel start and the smoothing continuation are the ones every dynamics uses
+(shooting/newton.py, shooting/smoothing.py); this module brings the CR3BP boundary
+conditions, the unknowns and the ACT multistart of the energy stage.
 
 Route (section 5.4.3, steps 2-4):
 1. energy-optimal leg (eqs. 25-29) from zero costates and from starts drawn in the ACT
    variables (eq. 43, act.py) inside the given box (Table 10's by default); the distinct
    converged solutions are ranked by their energy-optimal final mass;
-2. fuel start: k [lambda_r, lambda_v]_energy with lambda_m0 from a few values and
-   k = f (1 - lambda_m0) / (c T_max) (on an energy thrust arc |lambda_v| = |a|, and rho = 0
-   needs |lambda_v| = (1 - lambda_m) m / c), ranked by residual at p = 1, Newton on the best;
+2. fuel start: k [lambda_r, lambda_v]_energy with lambda_m0 from a few values
+   (shooting/smoothing.fuel_starts), ranked by residual at p = 1, Newton on the best;
 3. smoothing continuation, eq. (30) exponential law, from p = 1, doubling, with refinement
    of a failed step; 4. bang-bang (eq. 12) from the highest p that converged.
 """
@@ -26,9 +27,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import root
 
 from ..indirect.propagate import LegPropagator
+from ..shooting import newton, smoothing
 from .act import act_to_costates
 from .constants import EARTH_MOON, SystemConstants
 
@@ -75,6 +76,15 @@ class RouteOptions:
     min_step_ratio: float = 1.05
     ftol: float = 1e-10
     seed: int = 1
+
+
+@dataclass
+class _Solved:
+    """LegSolver.newton's tuple as a result for smoothing.first_converged."""
+    z: np.ndarray
+    residual_norm: float
+    converged: bool
+    propagation: object
 
 
 @dataclass
@@ -159,26 +169,10 @@ class LegSolver:
         the Jacobian ill-conditioned (~5e4), so forward-difference errors of 3e-4 per
         column would cut Newton to linear convergence at rate ~0.1."""
         z = self.lift(x0, tof, z, law, p)
-        n = len(z)
         if central is None:
             central = law == "bang_bang"
-        if F0 is None:
-            F0, _ = self.residual(x0, xf, tof, z, law, p)
-        J = np.empty((n, n))
-        for j in range(n):
-            h = self.fd_step * max(abs(z[j]), 1e-3)
-            zp = z.copy()
-            if central:
-                h = 0.1 * h
-                zp[j] = z[j] + h
-                zm = z.copy()
-                zm[j] -= h
-                Fp = self.residual(x0, xf, tof, zp, law, p)[0]
-                J[:, j] = (Fp - self.residual(x0, xf, tof, zm, law, p)[0]) / (2 * h)
-            else:
-                zp[j] += h
-                J[:, j] = (self.residual(x0, xf, tof, zp, law, p)[0] - F0) / h
-        return J, F0
+        return newton.fd_jacobian(lambda v: self.residual(x0, xf, tof, v, law, p), z, F0,
+                                  self.fd_step, floor=1e-3, central=central)
 
     def newton(self, x0, xf, tof, z0, law, p=1.0, max_nfev=60, method="auto"):
         """(z, |F|, converged, propagation) from z0.
@@ -194,27 +188,9 @@ class LegSolver:
         if method == "newton":
             return self._damped_newton(x0, xf, tof, z0, law, p, max_iter=max(4, max_nfev // 3))
 
-        # F and J apart: MINPACK's hybrj asks for J only at the start and on restarts (rank-1
-        # updates in between); jac=True would compute the n-column difference Jacobian at
-        # every F evaluation (same iterates, ~4x the propagations, measured on the L1 -> L2
-        # energy rows)
-        last = {}
-
-        def fun(z):
-            F = self.residual(x0, xf, tof, z, law, p)[0]
-            last["z"], last["F"] = np.array(z, float), F
-            return F
-
-        def jac(z):
-            F0 = last["F"] if "z" in last and np.array_equal(last["z"], z) else None
-            return self.jacobian(x0, xf, tof, z, law, p, F0=F0)[0]
-
-        try:
-            sol = root(fun, z0, jac=jac, method="hybr",
-                       options={"xtol": 1e-14, "maxfev": max_nfev})
-            z = sol.x
-        except (ValueError, FloatingPointError, np.linalg.LinAlgError):
-            z = z0
+        z = newton.hybrid(lambda v: self.residual(x0, xf, tof, v, law, p), z0,
+                          lambda v, F0: self.jacobian(x0, xf, tof, v, law, p, F0=F0)[0],
+                          max_nfev=max_nfev)
         F, pr = self.residual(x0, xf, tof, z, law, p)
         nF = float(np.linalg.norm(F))
         if pr.ok and 1e-10 <= nF < 1e-6:     # hybr stagnating close to the root: polish
@@ -222,30 +198,10 @@ class LegSolver:
         return z, nF, bool(pr.ok and nF < 1e-10), pr
 
     def _damped_newton(self, x0, xf, tof, z, law, p, max_iter=20):
-        z = np.asarray(z, float).copy()
-        F, pr = self.residual(x0, xf, tof, z, law, p)
+        z, F, pr = newton.damped(lambda v: self.residual(x0, xf, tof, v, law, p),
+                                 lambda v, F: self.jacobian(x0, xf, tof, v, law, p, F)[0],
+                                 z, max_iter=max_iter)
         nF = float(np.linalg.norm(F))
-        for _ in range(max_iter):
-            if pr.ok and nF < 1e-12:
-                break
-            J, _ = self.jacobian(x0, xf, tof, z, law, p, F)
-            try:
-                dz = np.linalg.solve(J, -F)
-            except np.linalg.LinAlgError:
-                dz = np.linalg.lstsq(J, -F, rcond=None)[0]
-            if not np.all(np.isfinite(dz)):
-                break
-            a = 1.0
-            for _ in range(8):
-                zt = z + a * dz
-                Ft, prt = self.residual(x0, xf, tof, zt, law, p)
-                nt = float(np.linalg.norm(Ft))
-                if prt.ok and nt < nF * (1.0 - 1e-4 * a):
-                    break
-                a *= 0.5
-            else:
-                break
-            z, F, pr, nF = zt, Ft, prt, nt
         return z, nF, bool(pr.ok and nF < 1e-10), pr
 
     # -- diagnostics --------------------------------------------------------------------------
@@ -296,42 +252,36 @@ class LegSolver:
 
     def fuel_from_energy(self, x0, xf, tof, z_energy, opts: RouteOptions):
         """Converged fuel_exp solution at p = 1 from an energy solution, or None."""
-        cands = []
-        for lm0 in opts.lambda_m0_values:
-            k0 = (1.0 - lm0) / (self.c * self.T)
-            for f in opts.scale_factors:
-                z = self.fuel_guess(x0, tof, z_energy, k0 * f, lm0)
-                F, pr = self.residual(x0, xf, tof, z, "fuel_exp", 1.0)
-                cands.append((float(np.linalg.norm(F)) if pr.ok else np.inf, z))
-        cands.sort(key=lambda a: a[0])
-        for _, z0 in cands[: opts.newton_tries]:
-            z, nF, ok, _ = self.newton(x0, xf, tof, z0, "fuel_exp", 1.0)
-            if ok:
-                return z
-        return None
+        def norm(z):
+            F, pr = self.residual(x0, xf, tof, z, "fuel_exp", 1.0)
+            return smoothing.ranked_norm(F, pr.ok)
+
+        starts = smoothing.fuel_starts(
+            lambda k, lm0: self.fuel_guess(x0, tof, z_energy, k, lm0), norm,
+            opts.lambda_m0_values, opts.scale_factors, self.c, self.T)
+        r = smoothing.first_converged(
+            starts, lambda z0: _Solved(*self.newton(x0, xf, tof, z0, "fuel_exp", 1.0)),
+            opts.newton_tries)
+        return None if r is None else r.z
 
     def continuation(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
-        """Smoothing continuation p0 -> p_max; returns (z, p_reached)."""
-        p_done = p0
-        while p_done < opts.p_max:
-            p_try = min(2.0 * p_done, opts.p_max)
-            while True:
-                t = time.perf_counter()
-                z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p_try,
-                                             method="newton")
-                if not ok:
-                    z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p_try)
-                if ok:
-                    z, p_done = z1, p_try
-                    if stages is not None:
-                        stages.append(("smooth", p_try, True, float(pr.y[6]),
-                                       time.perf_counter() - t))
-                    break
-                p_mid = math.sqrt(p_done * p_try)
-                if p_mid / p_done < opts.min_step_ratio:
-                    return z, p_done
-                p_try = p_mid
-        return z, p_done
+        """Smoothing continuation p0 -> p_max (p0 2^k, shooting/smoothing); returns
+        (z, p_reached). Each step: damped Newton from the last solution, MINPACK hybrj if
+        that fails."""
+        def step(z, p):
+            t = time.perf_counter()
+            z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p, method="newton")
+            if not ok:
+                z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p)
+            return ok, z1, (pr, t)
+
+        def on_step(p, info):
+            if stages is not None:
+                pr, t = info
+                stages.append(("smooth", p, True, float(pr.y[6]), time.perf_counter() - t))
+
+        return smoothing.continue_smoothing(step, z, p0, smoothing.doubling(p0, opts.p_max),
+                                            opts.min_step_ratio, on_step)
 
     def bang_bang(self, x0, xf, tof, z0, max_nfev=60) -> LegResult:
         z, nF, ok, pr = self.newton(x0, xf, tof, z0, "bang_bang", max_nfev=max_nfev)

@@ -14,7 +14,8 @@ Same stages as route.solve_leg, on the multiple-shooting system of multishoot.py
    the energy solution, lambda_m at node i from (1 - lambda_m) m = const along thrust arcs
    (rho ~ 0 there gives d lambda_m / dt = -(T/(m c)) (1 - lambda_m) = (1 - lambda_m) dm/dt / m)
    for a few lambda_m0 (one of them 1 - m_f/m0 of the energy solution); ranked by residual.
-3. Smoothing continuation p = 2^k with refinement; 4. bang-bang from the highest p.
+3. Smoothing continuation p = 2^k with refinement (shooting/smoothing.py, the loop every
+   dynamics uses); 4. bang-bang from the highest p.
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..shooting import smoothing
 from .multishoot import ChainNode, ChainProblem, ChainResult, MultiShooter
 from .route import RouteOptions, StageRecord
 
@@ -297,18 +299,18 @@ def fuel_z_from_energy(problem: ChainProblem, z_energy, masses, lm0: float, kfac
 
 def fuel_starts_chain(problem: ChainProblem, z_energy, masses, opts: RouteOptions,
                       p_first: float):
+    """Ranked fuel starts over the chain (shooting/smoothing.fuel_starts); lambda_m0 = 1 -
+    m_f(energy) first."""
     sh = MultiShooter(problem, opts.smoothing, p=p_first, ftol=opts.ftol)
     lms = [1.0 - masses[-1]] + [v for v in opts.lambda_m0_values if abs(v - (1.0 - masses[-1])) > 1e-3]
-    out = []
-    for lm0 in lms:
-        k0 = (1.0 - lm0) / (sh.c * sh.thrust)
-        for f in opts.scale_factors:
-            z = fuel_z_from_energy(problem, z_energy, masses, lm0, k0 * f, opts.smoothing)
-            F, legs, _ = sh.residual(z)
-            ok = all(p.ok for p in legs)
-            out.append((float(np.linalg.norm(F)) if ok else np.inf, z))
-    out.sort(key=lambda a: a[0])
-    return out
+
+    def norm(z):
+        F, legs, _ = sh.residual(z)
+        return smoothing.ranked_norm(F, all(p.ok for p in legs))
+
+    return smoothing.fuel_starts(
+        lambda k, lm0: fuel_z_from_energy(problem, z_energy, masses, lm0, k, opts.smoothing),
+        norm, lms, opts.scale_factors, sh.c, sh.thrust)
 
 
 def _sample(ms: MultiShooter, z, n: int):
@@ -372,12 +374,7 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         t = time.perf_counter()
         starts = fuel_starts_chain(problem, e.z, masses, opts, p_list[0])
         sh = MultiShooter(problem, opts.smoothing, p=p_list[0], ftol=opts.ftol)
-        best = None
-        for _, z in starts[: opts.newton_tries]:
-            r = sh.solve(z)
-            if r.converged:
-                best = r
-                break
+        best = smoothing.first_converged(starts, sh.solve, opts.newton_tries)
         log(StageRecord("start", p_list[0], best is not None,
                         sh.m_f(best) if best else np.nan,
                         best.residual_norm if best else starts[0][0],
@@ -395,29 +392,20 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         p_targets = [] if p_start is None else [p for p in p_list if p >= p_start]
         sh = MultiShooter(problem, opts.smoothing, ftol=opts.ftol)
 
-    for p_target in p_targets:
-        p_try = p_target
-        while True:
-            t = time.perf_counter()
-            sh.set_p(p_try)
-            r = sh.solve(z)
-            if r.converged:
-                z, p_done = r.z, p_try
-                ts, u = _sample(sh, z, opts.samples)
-                log(StageRecord("smooth", p_try, True, sh.m_f(r), r.residual_norm,
-                                time.perf_counter() - t, r.nfev, ts, u))
-                if p_try >= p_target:
-                    break
-                p_try = p_target
-                continue
-            if p_done is None:
-                break
-            p_mid = np.sqrt(p_done * p_try)
-            if p_mid / p_done < opts.min_step_ratio:
-                break
-            p_try = p_mid
-        if p_done is None or p_done < p_target:
-            break
+    def step(z, p):
+        t = time.perf_counter()
+        sh.set_p(p)
+        r = sh.solve(z)
+        return r.converged, r.z, (r, t)
+
+    def on_step(p, info):
+        r, t = info
+        ts, u = _sample(sh, r.z, opts.samples)
+        log(StageRecord("smooth", p, True, sh.m_f(r), r.residual_norm,
+                        time.perf_counter() - t, r.nfev, ts, u))
+
+    z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets, opts.min_step_ratio,
+                                             on_step)
 
     if opts.bang_bang:
         t = time.perf_counter()

@@ -52,6 +52,7 @@ import numpy as np
 from scipy.optimize import root
 
 from ..dynamics import cartesian
+from ..shooting import newton
 from .propagate import LegPropagator, Propagation
 from .scaling import AU_KM, Scaling
 
@@ -439,11 +440,9 @@ class MultiShooter:
             count[0] += 1
             return self.residual(z, jac=True)[3]
 
-        best = z0
+        best = newton.hybrid(lambda z: (fun(z), True), z0, jacobian=lambda z, F0: jac(z),
+                             max_nfev=max_nfev)
         try:
-            sol = root(fun, z0, jac=jac, method="hybr",
-                       options={"xtol": 1e-14, "maxfev": max_nfev})
-            best = sol.x
             F = self.residual(best)[0] - off
             if not np.linalg.norm(F) < self.ftol:
                 sol2 = root(fun, best, jac=jac, method="lm",

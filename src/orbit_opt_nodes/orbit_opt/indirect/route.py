@@ -5,14 +5,11 @@
    considered"): first with the v_inf direction along the body's velocity (there is no primer
    yet at zero costates), then with the transversality direction -lambda_v(t0)/|lambda_v(t0)|.
    A caller may pass other energy costates (multi-revolution legs need them).
-2. Fuel start (the "Generality" trap of p001-notes): the energy costates as they are fit only
-   some spacecraft. The start is k * [lambda_r, lambda_v]_energy with lambda_m0 from a few
-   values and k around k0 = (1 - lambda_m0) m0^2 / (c T_max): on a thrust arc of the energy
-   solution |lambda_v| = |a_c| ~ T_max / m, and the fuel switching function rho = 0 needs
-   |lambda_v| = (1 - lambda_m) m / c. The candidates are ranked by their residual at the first
-   continuation step and Newton is tried on the best few.
+2. Fuel start k * [lambda_r, lambda_v]_energy, lambda_m0 (shooting/smoothing.fuel_starts),
+   ranked by the residual at the first continuation step; Newton on the best few.
 3. Smoothing continuation (eq. 30), p = 2^k, k = 1..k_max, warm-started; a failed step is
-   refined (geometric midpoint) down to a ratio floor.
+   refined (geometric midpoint) down to a ratio floor (shooting/smoothing.continue_smoothing,
+   the loop every dynamics uses).
 4. Exact bang-bang (eq. 12) with switching events, started from the highest p that converged.
 
 Every stage is logged (StageRecord: p, m_f, residual, wall time, throttle samples) so a caller
@@ -25,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..shooting import smoothing
 from .shooting import LegProblem, Shooter, ShootResult
 
 
@@ -104,15 +102,15 @@ def energy_mass(problem: LegProblem, z) -> float:
 def fuel_starts(problem: LegProblem, z_energy, opts: RouteOptions, p_first: float):
     """Ranked fuel starts k * z_energy (+ lambda_m0): [(residual norm, z7), ...]."""
     sh = Shooter(problem, opts.smoothing, p=p_first, ftol=opts.ftol)
-    out = []
-    for lm0 in opts.lambda_m0_values:
-        k0 = (1.0 - lm0) / (sh.c * sh.thrust)    # m0 = 1 in internal units
-        for f in opts.scale_factors:
-            z = np.concatenate([k0 * f * np.asarray(z_energy[:6]), [lm0]])
-            F, pr = sh.residual(z)
-            out.append((float(np.linalg.norm(F)) if pr.ok else np.inf, z))
-    out.sort(key=lambda a: a[0])
-    return out
+    return smoothing.fuel_starts(
+        lambda k, lm0: np.concatenate([k * np.asarray(z_energy[:6]), [lm0]]),
+        lambda z: smoothing.ranked_norm(*_residual_ok(sh, z)),
+        opts.lambda_m0_values, opts.scale_factors, sh.c, sh.thrust)
+
+
+def _residual_ok(sh: Shooter, z):
+    F, pr = sh.residual(z)
+    return F, pr.ok
 
 
 def _mass(shooter: Shooter, res: ShootResult) -> float:
@@ -151,12 +149,7 @@ def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z
         t = time.perf_counter()
         starts = fuel_starts(problem, e.z, opts, p_list[0])
         sh = Shooter(problem, opts.smoothing, p=p_list[0], ftol=opts.ftol)
-        best = None
-        for _, z in starts[: opts.newton_tries]:
-            r = sh.solve(z)
-            if r.converged:
-                best = r
-                break
+        best = smoothing.first_converged(starts, sh.solve, opts.newton_tries)
         nfev = len(starts)
         log(StageRecord("start", p_list[0], best is not None,
                         _mass(sh, best) if best else np.nan,
@@ -176,29 +169,20 @@ def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z
         sh = Shooter(problem, opts.smoothing, ftol=opts.ftol)
 
     # smoothing continuation with step refinement
-    for p_target in p_targets:
-        p_try = p_target
-        while True:
-            t = time.perf_counter()
-            sh.set_p(p_try)
-            r = sh.solve(z)
-            if r.converged:
-                z, p_done = r.z, p_try
-                ts, u, _ = _sample(sh, z, opts.samples)
-                log(StageRecord("smooth", p_try, True, _mass(sh, r), r.residual_norm,
-                                time.perf_counter() - t, r.nfev, ts, u))
-                if p_try >= p_target:
-                    break
-                p_try = p_target
-                continue
-            if p_done is None:
-                break
-            p_mid = np.sqrt(p_done * p_try)
-            if p_mid / p_done < opts.min_step_ratio:
-                break
-            p_try = p_mid
-        if p_done is None or p_done < p_target:
-            break   # stalled: go to bang-bang from the highest p that converged
+    def step(z, p):
+        t = time.perf_counter()
+        sh.set_p(p)
+        r = sh.solve(z)
+        return r.converged, r.z, (r, t)
+
+    def on_step(p, info):
+        r, t = info
+        ts, u, _ = _sample(sh, r.z, opts.samples)
+        log(StageRecord("smooth", p, True, _mass(sh, r), r.residual_norm,
+                        time.perf_counter() - t, r.nfev, ts, u))
+
+    z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets, opts.min_step_ratio,
+                                             on_step)
 
     final_law, final_p = opts.smoothing, p_done
     if opts.bang_bang:

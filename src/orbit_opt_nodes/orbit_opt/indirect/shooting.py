@@ -7,7 +7,7 @@ transversality condition of a free direction at fixed |v_inf|: u = -lambda_v(t0)
 (the primer vector's direction). Final constraints (eqs. 22-23, rendezvous):
 r(t_f) - r_b(t_f) = 0, v(t_f) - v_b(t_f) = 0 and, for the fuel problems, lambda_m(t_f) = 0.
 
-Newton: MINPACK hybrid (scipy root, 'hybr') on forward-difference Jacobians of the exact
+Newton: MINPACK hybrid (shooting/newton.hybrid) on forward-difference Jacobians of the exact
 propagation (see integrators.py for why differences). Everything here is in internal units
 (scaling.Scaling); LegProblem is physical.
 """
@@ -17,9 +17,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import root
 
 from ..dynamics import cartesian
+from ..shooting import newton
 from .propagate import LegPropagator, Propagation
 from .scaling import AU_KM, Scaling
 
@@ -146,30 +146,19 @@ class Shooter:
         return F, pr
 
     def jacobian(self, z, F0) -> np.ndarray:
-        z = np.asarray(z, float)
-        J = np.empty((self.n, self.n))
-        for j in range(self.n):
-            h = self.fd_step * max(abs(z[j]), 0.1)
-            zp = z.copy()
-            zp[j] += h
-            J[:, j] = (self.residual(zp)[0] - F0) / h
-        return J
+        return newton.fd_jacobian(self.residual, z, F0, self.fd_step, floor=0.1)[0]
 
     def solve(self, z0, max_nfev: int = 60) -> ShootResult:
+        """MINPACK hybrj from z0 (shooting/newton.hybrid: F and J apart)."""
         z0 = np.asarray(z0, float)[: self.n]
         count = [0]
 
-        def fun(z):
+        def residual(z):
             count[0] += 1
-            F, _ = self.residual(z)
-            return F, self.jacobian(z, F)
+            F, pr = self.residual(z)
+            return F, pr.ok
 
-        try:
-            sol = root(fun, z0, jac=True, method="hybr",
-                       options={"xtol": 1e-14, "maxfev": max_nfev})
-            z = sol.x
-        except (ValueError, FloatingPointError):
-            z = z0
+        z = newton.hybrid(residual, z0, max_nfev=max_nfev, step=self.fd_step, floor=0.1)
         F, pr = self.residual(z)
         ok = bool(pr.ok and np.linalg.norm(F) < self.ftol)
-        return ShootResult(z, F, ok, count[0] * (self.n + 1) + 1, pr)
+        return ShootResult(z, F, ok, count[0] + 1, pr)

@@ -1,0 +1,87 @@
+"""From the energy-optimal solution to the smoothed fuel-optimal family (paper 001 eq. 30),
+shared by every shooter (two-body leg, two-body chain, CR3BP leg).
+
+- `fuel_starts`: the fuel start k [lambda_r, lambda_v]_energy with lambda_m0 from a few
+  values and k around k0 = (1 - lambda_m0) / (c T_max) (internal units, m0 = 1): on a thrust
+  arc of the energy solution |lambda_v| = |a_c| ~ T_max / m, and the fuel switching function
+  rho = 0 needs |lambda_v| = (1 - lambda_m) m / c (the "Generality" trap of p001-notes: the
+  energy costates as they are fit only some spacecraft). Ranked by the residual at the first
+  smoothing parameter.
+- `first_converged`: Newton on the best few ranked starts.
+- `doubling`: the schedule p0 2^k up to p_max.
+- `continue_smoothing`: walk p through a schedule, each step warm-started from the last
+  converged one; a failed step is retried at the geometric midpoint sqrt(p_done p_try) down
+  to a ratio floor, and the walk ends at the highest p that converged (the bang-bang solve
+  starts there).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def fuel_starts(make_start, residual_norm, lambda_m0_values, scale_factors, c: float,
+                thrust: float) -> list:
+    """[(residual norm, z)] best first: z = make_start(k, lambda_m0) for every lambda_m0 and
+    k = k0 f, f in scale_factors. residual_norm(z) is inf for a failed propagation."""
+    out = []
+    for lm0 in lambda_m0_values:
+        k0 = (1.0 - lm0) / (c * thrust)
+        for f in scale_factors:
+            z = make_start(k0 * f, lm0)
+            out.append((residual_norm(z), z))
+    out.sort(key=lambda a: a[0])
+    return out
+
+
+def first_converged(starts, solve, tries: int):
+    """The first converged solve(z) over the best `tries` ranked starts, else None.
+    solve(z) -> a result with `.converged`."""
+    for _, z in starts[:tries]:
+        r = solve(z)
+        if r.converged:
+            return r
+    return None
+
+
+def doubling(p0: float, p_max: float) -> list:
+    """p0 2, p0 4, ... capped at p_max (empty when p0 >= p_max)."""
+    out, p = [], p0
+    while p < p_max:
+        p = min(2.0 * p, p_max)
+        out.append(p)
+    return out
+
+
+def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step=None):
+    """(z, p_done) after walking p through `schedule` (ascending).
+
+    step(z, p) -> (converged, z_new, info); on_step(p, info) after each converged step.
+    p_done: the p that z solves (None: z is a start that solves none; then a failed first
+    step ends the walk, as there is nothing to refine from)."""
+    for p_target in schedule:
+        p_try = p_target
+        while True:
+            converged, z_new, info = step(z, p_try)
+            if converged:
+                z, p_done = z_new, p_try
+                if on_step is not None:
+                    on_step(p_try, info)
+                if p_try >= p_target:
+                    break
+                p_try = p_target
+                continue
+            if p_done is None:
+                break
+            p_mid = math.sqrt(p_done * p_try)
+            if p_mid / p_done < min_step_ratio:
+                break
+            p_try = p_mid
+        if p_done is None or p_done < p_target:
+            break       # stalled: the caller goes on from the highest p that converged
+    return z, p_done
+
+
+def ranked_norm(F, ok: bool) -> float:
+    return float(np.linalg.norm(F)) if ok else np.inf
