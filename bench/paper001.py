@@ -7,6 +7,7 @@
                            [--max-wall S] [--resume [--free NAMES]]
   python bench/paper001.py earth-mars-ms          (multiple shooting with 2 free points)
   python bench/paper001.py ranking [--n 5]
+  python bench/paper001.py l1halo-l2halo | circular-l1halo | gto-l1halo [bench/cr3bp.py options]
 
 earth-mars: energy-optimal at the paper's energy epochs (4265.75 -> 4719.02 MJD2000, paper
             1287 kg); the full route (energy -> fuel start -> p = 2^1..2^10 -> bang-bang) at the
@@ -24,6 +25,10 @@ gtoc3 (section 4.4): the same at Table 4's chi (r_p at its lower bound: the pape
             none), plus node diagnostics (departure multiplier nu: > 0 means |v_inf0| = 0.5
             km/s is an active bound; gravity-assist |v_inf-|, |v_inf+|, turn; mass at
             every node; mission days).
+l1halo-l2halo, circular-l1halo, gto-l1halo (section 5, the Earth-Moon CR3BP): bench/cr3bp.py
+            (from the search space: global energy stage, fuel start, continuation, bang-bang,
+            NLP; per-stage wall time and m_f); the pipeline's time for the same cases is
+            bench/cr3bp_pipeline.py.
 ranking:    the energy-optimal m_f as a cheap first-stage model over chi: Spearman rank
             correlation with the fuel-optimal m_f on an n x n grid of (t0, TOF).
 Last line: one JSON object.
@@ -32,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 import numpy as np
@@ -353,7 +359,13 @@ def ranking_case(args) -> dict:
             "grid": rep.grid, "wall_s": time.perf_counter() - t}
 
 
+CR3BP_CASES = ("l1halo-l2halo", "circular-l1halo", "gto-l1halo")
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] in CR3BP_CASES:
+        import cr3bp as cr3bp_bench      # bench/cr3bp.py (this directory is on sys.path)
+        return cr3bp_bench.main()
     ap = argparse.ArgumentParser()
     ap.add_argument("case", choices=["earth-mars", "earth-venus", "earth-apophis-earth",
                                      "gtoc3", "earth-mars-ms", "ranking"])

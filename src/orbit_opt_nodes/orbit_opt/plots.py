@@ -170,16 +170,21 @@ def heliocentric(path, r_km, throttle, nodes=(), body_orbits=(), title=""):
 def synodic(path, r_km, throttle, scene_items: dict, title=""):
     """Paper 001 Figs. 8-10 style: the transfer in the Earth-Moon synodic frame [1000 km],
     x-y and x-z projections side by side, thrust arcs thick red, coasts thin blue, the halos
-    dashed, the Moon, the Earth (if in view) and the libration points marked.
+    dashed, a departure spiral red, the Moon, the Earth (if in view) and the libration points
+    marked.
     scene_items: scene.cr3bp_scene's dict (curves, nodes, points, bodies), km."""
     k = 1000.0
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     lines = scene.arc_polylines(r_km, throttle, k)   # the markers' polylines too
-    allp = np.asarray(r_km, float) / k
+    powered = [(label, np.asarray(pts, float) / k) for label, pts in
+               scene_items.get("powered", ())]
+    allp = np.vstack([np.asarray(r_km, float) / k] + [p for _, p in powered])
     for ax, (i, j, lab) in zip(axes, ((0, 1, "y"), (0, 2, "z"))):
         for label, pts in scene_items.get("curves", ()):
             p = np.asarray(pts, float) / k
             ax.plot(p[:, i], p[:, j], "--", color="0.45", lw=0.7, label=label)
+        for label, p in powered:     # a spiral: many turns, so thinner than a thrust arc
+            ax.plot(p[:, i], p[:, j], color=RED, lw=0.8, alpha=0.8, label=label)
         for ln in lines:
             seg = ln.points
             ax.plot(seg[:, i], seg[:, j], color=RED if ln.powered else BLUE,

@@ -170,10 +170,34 @@ def _halo_curve(h: dict, mu: float, length_km: float, n: int = 241) -> np.ndarra
     return out.y[:3].T * length_km
 
 
+def spiral_curve(rec: dict, per_tu: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """(t [TU from the spiral's start], (n, 3) km) of a record's spiral (maximum thrust
+    along the synodic velocity from spiral.state0, spiral.m0_kg over spiral.duration; the
+    equations of cr3bp/check.py, DOP853 at 1e-10), sampled per_tu points per TU."""
+    from scipy.integrate import solve_ivp
+
+    from .cr3bp.check import _gravity, _units
+    mu, L = float(rec["mu"]), float(rec["length_unit_km"])
+    T, c = _units(rec)
+    sp = rec["spiral"]
+    dur = float(sp["duration"])
+
+    def f(t, s):
+        v, m = s[3:6], s[6]
+        a = _gravity(s[:3], mu)[0] + np.array([2 * v[1], -2 * v[0], 0.0]) \
+            + (T / m) * v / np.linalg.norm(v)
+        return np.concatenate([v, a, [-T / c]])
+    tg = np.linspace(0.0, dur, max(2, int(per_tu * dur) + 1))
+    s0 = np.array(list(sp["state0"]) + [sp["m0_kg"]], float)
+    out = solve_ivp(f, (0.0, dur), s0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=tg)
+    return tg, out.y[:3].T * L
+
+
 def cr3bp_scene(rec: dict) -> dict:
     """CR3BP record (cr3bp/store.py keys) in the synodic frame [km]: curves [(label, (n,3))]
-    (the halos), nodes [(label, r)] (departure and arrival points), points [(label, r)]
-    (the libration points of the halos), bodies [(name, r, radius km)] (Earth, Moon)."""
+    (the halos), powered [(label, (n,3))] (a departure spiral: thrust all the way), nodes
+    [(label, r)] (departure and arrival points), points [(label, r)] (the libration points
+    of the halos), bodies [(name, r, radius km)] (Earth, Moon)."""
     from .cr3bp.constants import libration_point
     try:
         mu, L = float(rec["mu"]), float(rec["length_unit_km"])
@@ -187,11 +211,13 @@ def cr3bp_scene(rec: dict) -> dict:
         points = [(n, np.asarray(libration_point(mu, n), float)[:3] * L) for n in names]
         nodes = [(f"{side}", np.asarray(rec[side]["state"][:3], float) * L)
                  for side in ("departure", "arrival")]
+        powered = [("spiral (maximum thrust)", spiral_curve(rec)[1])] if rec.get("spiral") \
+            else []
     except (KeyError, IndexError, TypeError) as exc:
         raise SceneError(f"solution record: missing {exc}") from None
     bodies = [("earth", np.array([-mu * L, 0.0, 0.0]), R_EARTH_KM),
               ("moon", np.array([(1.0 - mu) * L, 0.0, 0.0]), R_MOON_KM)]
-    return dict(curves=curves, nodes=nodes, points=points, bodies=bodies)
+    return dict(curves=curves, powered=powered, nodes=nodes, points=points, bodies=bodies)
 
 
 def record_scene(rec: dict) -> dict:

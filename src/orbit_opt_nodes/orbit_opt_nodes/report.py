@@ -47,9 +47,14 @@ def _paper001_figures(r, out_dir, title) -> dict:
                       f"{title}: m_f {rec['m_f_kg']:.4f} kg, TOF {rec['tof_days']:.3f} d")
         files["trajectory"] = p
         p = os.path.join(out_dir, "thrust.png")
-        plots.thrust_profile(p, smp["t_days"], smp["throttle"],
-                             [("switch", t * rec["time_unit_s"] / 86400.0)
-                              for t in rec["switch_times"]], title)
+        day = rec["time_unit_s"] / 86400.0
+        t, u = list(smp["t_days"]), list(smp["throttle"])
+        marks = [("switch", s * day) for s in rec["switch_times"]]
+        if rec.get("spiral"):        # the spiral before the leg: maximum thrust, t < 0
+            t = [-float(rec["spiral"]["duration"]) * day, 0.0] + t
+            u = [1.0, 1.0] + u
+            marks = [("spiral end", 0.0)] + marks
+        plots.thrust_profile(p, t, u, marks, title)
         files["thrust"] = p
     elif smp:
         t0 = rec["legs"][0]["t0_mjd2000"]
