@@ -93,6 +93,31 @@ def gto_perigee_state(rp_lu: float, ra_lu: float, omega: float, mu: float) -> np
     return np.concatenate([rg + np.array([-mu, 0.0, 0.0]), v_syn])
 
 
+def gto_kick_direction(omega: float, alpha0: float, delta0: float) -> np.ndarray:
+    """Unit vector of an initial impulse at the GTO perigee (paper 001 section 5.4.1's
+    u_(alpha, delta)), in the perigee's local frame as for the circular departure
+    (problems.kick_direction): u_t along the perigee velocity (inertial) = (-sin omega,
+    cos omega, 0), u_r radial = (cos omega, sin omega, 0), u_h = u_r x u_t = (0, 0, 1);
+        u = cos(delta0) (cos(alpha0) u_t + sin(alpha0) u_r) + sin(delta0) u_h.
+    (0, 0) is a prograde (tangential) kick."""
+    co, so = math.cos(omega), math.sin(omega)
+    cd = math.cos(delta0)
+    ca, sa = math.cos(alpha0), math.sin(alpha0)
+    return np.array([cd * (-ca * so + sa * co), cd * (ca * co + sa * so), math.sin(delta0)])
+
+
+def gto_start_state(rp_lu: float, ra_lu: float, omega: float, mu: float, dv0_vu: float = 0.0,
+                    alpha0: float = 0.0, delta0: float = 0.0) -> np.ndarray:
+    """The GTO perigee state (gto_perigee_state) plus an impulse dv0_vu [L/TU] along
+    gto_kick_direction(omega, alpha0, delta0), added to the velocity (the same vector in
+    the inertial and the synodic frame: the position does not change). dv0_vu = 0 returns
+    gto_perigee_state itself."""
+    s = gto_perigee_state(rp_lu, ra_lu, omega, mu)
+    if dv0_vu:
+        s[3:6] = s[3:6] + dv0_vu * gto_kick_direction(omega, alpha0, delta0)
+    return s
+
+
 @dataclass
 class Spiral:
     """One propagated spiral from state0 (6) at m = 1 over [0, duration] TU, with the
