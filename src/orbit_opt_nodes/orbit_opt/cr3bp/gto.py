@@ -15,6 +15,19 @@ Defaults (the paper's): perigee altitude 400 km over R_E = 6378.137 km, apogee r
 
 x0(chi) is [r, v, m] (7; m in m0 units), so LegSolver starts the leg lighter and the NLP's
 costate gradient adds the departure-mass term (nlp.ChiEvaluator.costate_gradient).
+
+Optional initial impulse Delta v0 (sections 5.4.1-5.4.2, chi0 = [omega; Delta v;
+u_(alpha, delta)]), off by default: dv0_bounds_km_s = (lo, hi) with hi > 0 makes step (1)
+search (omega, dv0 in [lo, hi] km/s, alpha0 in [-pi, pi], delta0 in [-pi/2, pi/2]) jointly
+(omega_search.search_departure), the kick applied at the GTO perigee in its local frame
+(spiral.gto_kick_direction: alpha0 in the plane from the perigee velocity toward the radial,
+delta0 out of the plane). The chosen kick is part of the departure (fixed for the NLP, as
+omega; chi is still (TOF, tau_s, tau_h)); the spiral starts from the perigee state plus the
+kick with m = m0: the impulse costs no low-thrust propellant (a launcher / the chemical part
+of a hybrid system), as for CircularToHaloProblem. dv0_kick = (dv0_km_s, alpha0, delta0)
+gives the kick instead of searching it (omega searched alone then, with that kick, if it is
+None). Not searched: the GTO true anomaly theta of the paper's chi0 (the kick is always at
+perigee, theta = 0).
 """
 from __future__ import annotations
 
@@ -28,7 +41,7 @@ from . import omega_search, spiral
 from .constants import EARTH_MOON, SystemConstants
 from .leg import Spacecraft
 from .problems import (R_EARTH_KM, CurveToHaloChi, HaloSpec, _arrival_record, _bounds,
-                       _check_spacecraft, _finite, _tau_bounds, _tof_bounds)
+                       _check_spacecraft, _dv0_bounds, _finite, _tau_bounds, _tof_bounds)
 
 GEO_RADIUS_KM = 42164.0
 TAU_MAX_TABLE7 = 18.39
@@ -38,6 +51,29 @@ TAU_MAX_TABLE7 = 18.39
 def _omega(rp_lu, ra_lu, tau_max, mu, T, c, energy, seed):
     r = omega_search.search_omega(rp_lu, ra_lu, tau_max, mu, T, c,
                                   omega_search.OmegaSearchOptions(energy=energy, seed=seed))
+    return r.omega, r.energy, r.evaluations, r.wall_s
+
+
+@lru_cache(maxsize=16)
+def _departure(rp_lu, ra_lu, tau_max, mu, T, c, energy, seed, dv0_bounds_vu, omega):
+    """Step (1) with the kick: omega_search.search_departure (cached per process); the
+    no-kick omega search (the same cached one as without a kick) seeds it."""
+    no_kick = None
+    if omega is None:
+        no_kick = _omega(rp_lu, ra_lu, tau_max, mu, T, c, energy, seed)[:2]
+    r = omega_search.search_departure(
+        rp_lu, ra_lu, tau_max, mu, T, c, dv0_bounds_vu,
+        omega_search.KickSearchOptions(energy=energy, seed=seed), omega=omega, no_kick=no_kick)
+    r.samples = None        # not kept in the cache
+    return r
+
+
+@lru_cache(maxsize=16)
+def _omega_with_kick(rp_lu, ra_lu, tau_max, mu, T, c, energy, seed, kick_vu):
+    """omega maximising the end energy with a given kick (dv0 L/TU, alpha0, delta0)."""
+    r = omega_search.search_omega(rp_lu, ra_lu, tau_max, mu, T, c,
+                                  omega_search.OmegaSearchOptions(energy=energy, seed=seed),
+                                  kick_vu=kick_vu)
     return r.omega, r.energy, r.evaluations, r.wall_s
 
 
@@ -62,6 +98,8 @@ class GtoToHaloProblem(CurveToHaloChi):
     tau_h_bounds: tuple | None = None
     segments: int = 4                   # multiple-shooting segments of the leg
     constants: SystemConstants = EARTH_MOON
+    dv0_bounds_km_s: tuple = (0.0, 0.0)   # initial kick [km/s]; (0, 0) = none
+    dv0_kick: tuple | None = None       # (dv0_km_s, alpha0, delta0) given; None: searched
     chi_names: tuple = field(default=("tof", "tau_s", "tau_h"), init=False)
 
     def __post_init__(self):
@@ -103,6 +141,25 @@ class GtoToHaloProblem(CurveToHaloChi):
         object.__setattr__(self, "tau_s_bounds", sb)
         object.__setattr__(self, "tau_h_bounds", _tau_bounds("tau_h_bounds", self.tau_h_bounds,
                                                              self.arrival.orbit(self.constants)))
+        object.__setattr__(self, "dv0_bounds_km_s", _dv0_bounds(self.dv0_bounds_km_s))
+        if self.dv0_kick is not None:
+            object.__setattr__(self, "dv0_kick", self._check_kick(self.dv0_kick))
+
+    def _check_kick(self, k):
+        name = "dv0_kick"
+        if not self.kick:
+            raise ValueError(f"{name} needs the kick switched on (dv0_bounds_km_s upper > 0)")
+        if isinstance(k, (str, bytes)) or not hasattr(k, "__len__") or len(k) != 3:
+            raise ValueError(f"{name} must be (dv0_km_s, alpha0, delta0), got {k!r}")
+        dv, al, de = (_finite(f"{name}[{j}]", v) for j, v in enumerate(k))
+        lo, hi = self.dv0_bounds_km_s
+        if not lo <= dv <= hi:
+            raise ValueError(f"{name}[0] = {dv} km/s outside dv0_bounds_km_s [{lo}, {hi}]")
+        if not -math.pi <= al <= math.pi:
+            raise ValueError(f"{name}[1] (alpha0) must be in [-pi, pi] rad, got {al}")
+        if not -math.pi / 2 <= de <= math.pi / 2:
+            raise ValueError(f"{name}[2] (delta0) must be in [-pi/2, pi/2] rad, got {de}")
+        return (dv, al, de)
 
     # -- units and the spiral ------------------------------------------------------------------
     @property
@@ -126,18 +183,74 @@ class GtoToHaloProblem(CurveToHaloChi):
         return _omega(self.rp_lu, self.ra_lu, float(self.tau_max), self.constants.mu, self.T,
                       self.c, self.energy, int(self.omega_seed))
 
+    # -- the optional initial kick -------------------------------------------------------------
+    @property
+    def kick(self) -> bool:
+        """Whether the departure carries an initial impulse (dv0_bounds_km_s upper > 0)."""
+        return self.dv0_bounds_km_s[1] > 0.0
+
+    @property
+    def km_s_to_vu(self) -> float:
+        """1 km/s in L/TU."""
+        return self.constants.time_s / self.constants.length_km
+
+    def departure_search(self):
+        """Step (1) with the kick on and dv0_kick not given: omega_search.search_departure's
+        result (cached per process; omega fixed if given). None otherwise."""
+        if not self.kick or self.dv0_kick is not None:
+            return None
+        b = tuple(float(v) * self.km_s_to_vu for v in self.dv0_bounds_km_s)
+        return _departure(self.rp_lu, self.ra_lu, float(self.tau_max), self.constants.mu,
+                          self.T, self.c, self.energy, int(self.omega_seed), b,
+                          None if self.omega is None else float(self.omega))
+
+    def _given_kick_vu(self):
+        dv, al, de = self.dv0_kick
+        return (dv * self.km_s_to_vu, al, de)
+
+    def _omega_given_kick(self):
+        return _omega_with_kick(self.rp_lu, self.ra_lu, float(self.tau_max), self.constants.mu,
+                                self.T, self.c, self.energy, int(self.omega_seed),
+                                self._given_kick_vu())
+
+    @property
+    def kick_value(self) -> tuple:
+        """(dv0_km_s, alpha0, delta0) of the departure: given, searched, or (0, 0, 0) off."""
+        if not self.kick:
+            return (0.0, 0.0, 0.0)
+        if self.dv0_kick is not None:
+            return tuple(self.dv0_kick)
+        r = self.departure_search()
+        return (r.dv0_vu / self.km_s_to_vu, r.alpha0, r.delta0)
+
     @property
     def omega_value(self) -> float:
-        return float(self.omega) if self.omega is not None else self.omega_search()[0]
+        if self.omega is not None:
+            return float(self.omega)
+        if self.kick:
+            if self.dv0_kick is not None:
+                return float(self._omega_given_kick()[0])
+            return float(self.departure_search().omega)
+        return self.omega_search()[0]
 
     @property
     def gto_state(self) -> np.ndarray:
+        """The GTO perigee state (6, before any kick)."""
         return spiral.gto_perigee_state(self.rp_lu, self.ra_lu, self.omega_value,
                                         self.constants.mu)
 
     @property
+    def start_state(self) -> np.ndarray:
+        """The spiral's start (6): the GTO perigee state plus the kick (= gto_state off)."""
+        if not self.kick:
+            return self.gto_state
+        dv, al, de = self.kick_value
+        return spiral.gto_start_state(self.rp_lu, self.ra_lu, self.omega_value,
+                                      self.constants.mu, dv * self.km_s_to_vu, al, de)
+
+    @property
     def spiral(self) -> spiral.Spiral:
-        return _spiral(tuple(map(float, self.gto_state)), float(self.tau_s_bounds[1]),
+        return _spiral(tuple(map(float, self.start_state)), float(self.tau_s_bounds[1]),
                        self.constants.mu, self.T, self.c)
 
     @property
@@ -168,17 +281,44 @@ class GtoToHaloProblem(CurveToHaloChi):
                  omega=float(om), omega_given=self.omega is not None,
                  omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU",
                  frame="geocentric, Earth-Moon plane, prograde; synodic axes at t0",
-                 state=list(map(float, self.gto_state)))
-        if self.omega is None:
-            _, e, n, _ = self.omega_search()
-            d.update(omega_energy=float(e), omega_evaluations=int(n))
+                 state=list(map(float, self.start_state)))
+        if not self.kick:
+            if self.omega is None:
+                _, e, n, _ = self.omega_search()
+                d.update(omega_energy=float(e), omega_evaluations=int(n))
+            return d
+        dv, al, de = self.kick_value
+        d.update(dv0_km_s=float(dv), dv0_direction=dict(
+            alpha0=float(al), delta0=float(de),
+            unit=list(map(float, spiral.gto_kick_direction(om, al, de))),
+            frame="at the GTO perigee: u = cos(delta0) (cos(alpha0) u_t + sin(alpha0) u_r) + "
+                  "sin(delta0) u_h; u_t perigee velocity (inertial), u_r radial, "
+                  "u_h = u_r x u_t (inertial axes)"),
+            gto_perigee_state=list(map(float, self.gto_state)),
+            kick_given=self.dv0_kick is not None, kick_point="GTO perigee (true anomaly 0)",
+            propellant="none (impulse given by the launcher / a hybrid system)")
+        r = self.departure_search()
+        if r is not None:
+            d.update(omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU "
+                                     f"over (omega, dv0, alpha0, delta0)"
+                     if self.omega is None else
+                     f"{self.energy} energy after tau_max = {self.tau_max} TU over "
+                     f"(dv0, alpha0, delta0) at the given omega",
+                     omega_energy=float(r.energy), omega_evaluations=int(r.evaluations),
+                     omega_no_kick=float(r.omega_no_kick),
+                     omega_energy_no_kick=float(r.energy_no_kick))
+        elif self.omega is None:
+            _, e, n, _ = self._omega_given_kick()
+            d.update(omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU "
+                                     f"over omega, with the given kick",
+                     omega_energy=float(e), omega_evaluations=int(n))
         return d
 
     def spiral_record(self, chi):
         ts = float(chi[1])
         m0 = self.spacecraft.m0_kg
         return dict(law="tangential maximum thrust along the synodic velocity (eq. 42)",
-                    duration=ts, state0=list(map(float, self.gto_state)), m0_kg=float(m0),
+                    duration=ts, state0=list(map(float, self.start_state)), m0_kg=float(m0),
                     m_end_kg=float(self.spiral.mass(ts) * m0),
                     state_end=list(map(float, self.spiral.state(ts)[:6])))
 
@@ -190,4 +330,14 @@ class GtoToHaloProblem(CurveToHaloChi):
                     apogee_radius_km=self.apogee_radius_km, omega=self.omega,
                     tau_max=self.tau_max, energy=self.energy, tof_days=list(self.tof_days),
                     tau_s_bounds=list(self.tau_s_bounds), tau_h_bounds=list(self.tau_h_bounds),
-                    segments=self.segments)
+                    segments=self.segments, **self._kick_fields())
+
+    def _kick_fields(self):
+        """{"dv0_bounds_km_s": [lo, hi][, "dv0_kick": [...]]} with the kick on, {} without
+        (records and definitions unchanged)."""
+        if not self.kick:
+            return {}
+        d = dict(dv0_bounds_km_s=list(self.dv0_bounds_km_s))
+        if self.dv0_kick is not None:
+            d["dv0_kick"] = list(self.dv0_kick)
+        return d

@@ -401,7 +401,8 @@ class CircularToHaloProblem:
 
 # ---- plain-data definitions (the pipeline's definition_json) ---------------------------------
 DEFINITION_TYPES = ("halo_to_halo", "circular_to_halo", "gto_to_halo")
-_GTO_KEYS = ("type", "perigee_altitude_km", "apogee_radius_km", "omega", "tau_max", "energy")
+_GTO_KEYS = ("type", "perigee_altitude_km", "apogee_radius_km", "omega", "tau_max", "energy",
+             "dv0_kick")
 _SC_KEYS = ("m0_kg", "thrust_n", "isp_s")
 _HALO_KEYS = ("libration_point", "az_km", "branch")
 
@@ -444,7 +445,8 @@ def _halo_from(d, where):
 def optional_definition_keys(d: dict) -> dict:
     """Definition keys left out while off, with their "off" values, for this departure type
     (so that `definition.<key>=...` overrides can switch them on)."""
-    return {"dv0_bounds_km_s": [0.0, 0.0]} if d.get("type") == "circular_to_halo" else {}
+    return {"dv0_bounds_km_s": [0.0, 0.0]} \
+        if d.get("type") in ("circular_to_halo", "gto_to_halo") else {}
 
 
 def from_definition(d: dict):
@@ -503,11 +505,12 @@ def from_definition(d: dict):
 def _gto_from_definition(d):
     """{"type": "gto_to_halo", "name", "spacecraft", "departure": {"type": "gto",
     "perigee_altitude_km", "apogee_radius_km", "omega" (rad, null = searched), "tau_max" (TU),
-    "energy" ("kepler" | "jacobi")}, "arrival", "tof_days", "tau_s_bounds", "tau_h_bounds",
-    "segments"}"""
+    "energy" ("kepler" | "jacobi"), "dv0_kick" ([km/s, alpha0, delta0] given; absent or
+    null = searched)}, "arrival", "tof_days", "tau_s_bounds", "tau_h_bounds", "segments",
+    "dv0_bounds_km_s" (the perigee kick's magnitude, km/s; absent or [0, 0] = none)}"""
     from .gto import GtoToHaloProblem
     keys = ("type", "name", "spacecraft", "departure", "arrival", "tof_days", "tau_s_bounds",
-            "tau_h_bounds", "segments")
+            "tau_h_bounds", "segments", "dv0_bounds_km_s")
     _mapping("definition", d, keys, ("name", "spacecraft", "departure", "arrival", "tof_days"))
     sc = _spacecraft_from(d["spacecraft"])
     dep = _mapping("departure", d["departure"], _GTO_KEYS, ("type", "perigee_altitude_km"))
@@ -521,6 +524,15 @@ def _gto_from_definition(d):
         kw["omega"] = _prefixed("departure.omega", _finite, "omega", dep["omega"])
     if "energy" in dep:
         kw["energy"] = dep["energy"]
+    if dep.get("dv0_kick") is not None:
+        k = dep["dv0_kick"]
+        if not isinstance(k, (list, tuple)) or len(k) != 3:
+            raise ValueError(f"departure.dv0_kick: must be [dv0_km_s, alpha0, delta0], "
+                             f"got {k!r}")
+        kw["dv0_kick"] = tuple(_prefixed(f"departure.dv0_kick[{j}]", _finite,
+                                         f"dv0_kick[{j}]", v) for j, v in enumerate(k))
+    if "dv0_bounds_km_s" in d:
+        kw["dv0_bounds_km_s"] = _prefixed("dv0_bounds_km_s", _dv0_bounds, d["dv0_bounds_km_s"])
     arr = _halo_from(d["arrival"], "arrival")
     _prefixed("arrival.az_km", arr.orbit)
     for k in ("tof_days", "tau_s_bounds", "tau_h_bounds"):
@@ -533,7 +545,8 @@ def _gto_from_definition(d):
     except ValueError as exc:
         msg = str(exc)
         field_name = msg.split(" ", 1)[0]
-        where = f"departure.{field_name}" if field_name in _GTO_KEYS else field_name
+        base = field_name.split("[", 1)[0]
+        where = f"departure.{field_name}" if base in _GTO_KEYS else field_name
         raise ValueError(f"{where}: {msg}") from None
 
 
@@ -548,13 +561,17 @@ def _halo_dict(h):
 def to_definition(p) -> dict:
     """The plain dict from_definition reads (bounds as given or defaulted)."""
     if type(p).__name__ == "GtoToHaloProblem":
+        dep = dict(type="gto", perigee_altitude_km=float(p.perigee_altitude_km),
+                   apogee_radius_km=float(p.apogee_radius_km), omega=p.omega,
+                   tau_max=float(p.tau_max), energy=p.energy)
+        kf = p._kick_fields()          # {} with the kick off: the definition as before
+        if "dv0_kick" in kf:
+            dep["dv0_kick"] = kf.pop("dv0_kick")
         return dict(type="gto_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
-                    departure=dict(type="gto", perigee_altitude_km=float(p.perigee_altitude_km),
-                                   apogee_radius_km=float(p.apogee_radius_km), omega=p.omega,
-                                   tau_max=float(p.tau_max), energy=p.energy),
+                    departure=dep,
                     arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),
                     tau_s_bounds=list(p.tau_s_bounds), tau_h_bounds=list(p.tau_h_bounds),
-                    segments=int(p.segments))
+                    segments=int(p.segments), **kf)
     if isinstance(p, HaloToHaloProblem):
         return dict(type="halo_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
                     departure=_halo_dict(p.departure), arrival=_halo_dict(p.arrival),
