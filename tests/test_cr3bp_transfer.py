@@ -296,6 +296,23 @@ def _check_stored(case, pos_tol=1e-7, vel_tol=1e-6):
         s0 = np.array(dep["state"], float)
         r = s0[:3] - np.array([-mu, 0, 0])
         v_in = s0[3:6] + np.array([-r[1], r[0], 0.0])
+        if "dv0_km_s" in dep:
+            # initial kick at the perigee (sections 5.4.1-5.4.2): the spiral starts from the
+            # perigee state + dv0 u, u at (alpha0, delta0) in the perigee velocity / radial /
+            # normal frame; the geometry below is the one of the state before the kick
+            u = np.array(dep["dv0_direction"]["unit"])
+            dv = dep["dv0_km_s"] * sol["time_unit_s"] / sol["length_unit_km"]
+            assert 0 <= dep["dv0_km_s"] <= 5.0 and np.linalg.norm(u) == pytest.approx(1.0)
+            v_in = v_in - dv * u
+            u_r, u_t = r / np.linalg.norm(r), v_in / np.linalg.norm(v_in)
+            a, d = dep["dv0_direction"]["alpha0"], dep["dv0_direction"]["delta0"]
+            assert np.allclose(u, math.cos(d) * (math.cos(a) * u_t + math.sin(a) * u_r)
+                               + math.sin(d) * np.cross(u_r, u_t), atol=1e-12)
+            before = np.array(dep["gto_perigee_state"], float)
+            assert np.allclose(before[:3], s0[:3], rtol=0, atol=0)
+            assert np.allclose(before[3:6], s0[3:6] - dv * u, rtol=0, atol=1e-14)
+            assert abs(v_in[2]) < 1e-15
+            v_in[2] = 0.0
         rp = (dep["r_earth_km"] + dep["perigee_altitude_km"]) / L
         ra = dep["apogee_radius_km"] / L
         assert dep["perigee_altitude_km"] > 0

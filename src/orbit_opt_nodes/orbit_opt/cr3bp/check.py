@@ -148,11 +148,13 @@ def halo_point(rec, side: str):
     return _ballistic(h["halo_state0"], float(h["tau_h"]) % float(h["halo_period"]), rec["mu"])
 
 
-def _kick(rec, r, v_in):
-    """(impulse vector [L/TU], reasons) of a circular departure with an initial kick: the
-    record's unit vector times dv0_km_s; the unit vector must be the one (alpha0, delta0)
-    give in the local frame of the circular velocity v_in - impulse (u = cos d (cos a u_t +
-    sin a u_r) + sin d u_h, u_h = u_r x u_t)."""
+def _kick(rec, r, v_in, unkicked="circular_state", required=False):
+    """(impulse vector [L/TU], reasons) of a departure with an initial kick (circular, or at
+    a GTO perigee): the record's unit vector times dv0_km_s; the unit vector must be the one
+    (alpha0, delta0) give in the local frame of the velocity v_in - impulse (u = cos d
+    (cos a u_t + sin a u_r) + sin d u_h, u_h = u_r x u_t), which must be normal to the
+    radius (circular orbit, perigee). `unkicked`: the record's state before the kick, which
+    must equal the departure state minus the impulse (required: its absence is a reason)."""
     dep = rec["departure"]
     dv = float(dep["dv0_km_s"]) * rec["time_unit_s"] / rec["length_unit_km"]
     u = np.asarray(dep["dv0_direction"]["unit"], float)
@@ -171,12 +173,51 @@ def _kick(rec, r, v_in):
         math.sin(d) * np.cross(u_r, u_t)
     if np.max(np.abs(want - u)) > 1e-10:
         why.append("dv0_direction.unit differs from its (alpha0, delta0)")
-    if "circular_state" in dep:
-        gap = np.asarray(dep["circular_state"], float) - np.asarray(dep["state"], float)
+    if unkicked in dep:
+        gap = np.asarray(dep[unkicked], float) - np.asarray(dep["state"], float)
         gap[3:6] += dv * u
         if np.max(np.abs(gap)) > 1e-13:
-            why.append("departure state != circular state + impulse")
+            why.append(f"departure state != {unkicked.replace('_', ' ')} + impulse")
+    elif required:
+        why.append(f"departure with a kick but no {unkicked}")
     return dv * u, why
+
+
+def _gto_perigee(rec) -> list[str]:
+    """Reasons the GTO departure's state before any kick is not the perigee of the record's
+    GTO: radius R_E + h_p from the Earth at angle omega from the x axis in the Earth-Moon
+    plane, inertial velocity normal to it, prograde, with the vis-viva speed of perigee
+    radius r_p and apogee radius r_a. A kick (dv0_km_s) is subtracted first (_kick, with
+    gto_perigee_state required)."""
+    dep = rec["departure"]
+    mu, L = rec["mu"], rec["length_unit_km"]
+    s = np.array(dep["state"], float)
+    r = s[:3] - np.array([-mu, 0.0, 0.0])
+    v_in = s[3:6] + np.array([-r[1], r[0], 0.0])
+    why = []
+    if "dv0_km_s" in dep:
+        k, w = _kick(rec, r, v_in, "gto_perigee_state", required=True)
+        why += w
+        v_in = v_in - k
+    rp = (dep["r_earth_km"] + dep["perigee_altitude_km"]) / L
+    ra = dep["apogee_radius_km"] / L
+    rn, vn = float(np.linalg.norm(r)), float(np.linalg.norm(v_in))
+    if not abs(rn - rp) <= 1e-13 * rp:
+        why.append(f"GTO perigee radius {rn * L} km != R_E + h_p = {rp * L} km")
+    if r[2] != 0.0 or abs(v_in[2]) > 1e-15:
+        why.append("GTO perigee state (before the kick) is not in the Earth-Moon plane")
+    if not abs(r @ v_in) <= 1e-13 * rn * vn:
+        why.append("GTO perigee velocity (before the kick) is not normal to the radius")
+    if not np.cross(r, v_in)[2] > 0:
+        why.append("GTO is not prograde")
+    want = (1.0 - mu) * (2.0 / rp - 2.0 / (rp + ra))
+    if not abs(vn ** 2 - want) <= 1e-12 * want:
+        why.append(f"GTO perigee speed (before the kick) {vn:.15g} L/TU != vis-viva "
+                   f"{math.sqrt(want):.15g}")
+    d_om = (math.atan2(r[1], r[0]) - float(dep["omega"]) + math.pi) % (2 * math.pi) - math.pi
+    if not abs(d_om) <= 1e-12:
+        why.append(f"GTO perigee direction {d_om:.2e} rad off omega")
+    return why
 
 
 def check_record(rec: dict) -> list[str]:
@@ -191,7 +232,8 @@ def check_record(rec: dict) -> list[str]:
         if rec["departure"].get("type") == "gto":
             sp = rec["spiral"]
             if list(sp["state0"]) != list(rec["departure"]["state"]) or sp["m0_kg"] != m0:
-                why.append("spiral does not start at the GTO perigee with m0")
+                why.append("spiral does not start at the GTO perigee (+ kick) with m0")
+            why += _gto_perigee(rec)
             s_end = spiral_end(rec)
             d = np.max(np.abs(s_end[:6] - x0))
             if not d < SPIRAL_TOL_LU:
