@@ -37,6 +37,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--save", action="store_true",
                     help="store a re-checked result as orbit_opt/solutions/paper001-<case>.json")
+    ap.add_argument("--record", default=None,
+                    help="write the result's record (solution_json) to this path")
     a = ap.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 50),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -124,6 +126,17 @@ def main():
                    switches=len(rec["switch_times"]),
                    gradient_scaled_kg=rec.get("gradient_scaled_kg"),
                    recheck=check_record(rec) or "ok")
+        dep = rec.get("departure", {})
+        out["departure"] = {k: dep[k] for k in ("type", "omega", "omega_energy", "dv0_km_s",
+                                                "dv0_direction", "omega_energy_no_kick",
+                                                "omega_no_kick") if k in dep}
+        if "spiral" in rec:
+            out["tau_s"] = rec["spiral"]["duration"]
+            out["total_days"] = rec.get("total_days")
+        if a.record:
+            with open(a.record, "w") as f:
+                json.dump(rec, f, indent=1)
+            out["record"] = a.record
         if a.save and out["recheck"] == "ok":
             from orbit_opt.cr3bp import store
             rec["pipeline"] = {"command": "bench/cr3bp_pipeline.py", "total_s": out["total_s"],
