@@ -10,14 +10,18 @@ function of omega, so DE alone leaves ~1e-3 rad on the table). Each evaluation i
 spiral propagation (~20-40 ms).
 
 With the optional initial impulse (section 5.4.1-5.4.2: chi0 = [omega; Delta v;
-u_(alpha, delta)], the kick at the GTO perigee, `search_departure`): the same DE over
-(omega, dv0, alpha0, delta0) jointly (or (dv0, alpha0, delta0) at a given omega), its
-initial population holding the no-kick optimum (omega*, dv0 = lower bound, 0, 0), so the
-result is never below it when 0 is inside the bounds; then (omega searched) the 1-D omega
-search above at the DE's best kick (the end energy is far more rugged in omega than in the
-kick, and a 4-D DE of this size samples omega coarsely); then a bounded Powell polish of all
-the variables, omega within +-polish_halfwidth of the best, re-centred while omega ends on
-that box's edge (at most polish_rounds times).
+u_(alpha, delta)], the kick at the GTO perigee, `search_departure`): two seeds are evaluated
+first, the no-kick optimum (omega*, dv0 = lower bound, 0, 0) and a full prograde kick at
+omega*, so the result is never below the no-kick one when 0 is inside the bounds; then the
+same DE over (omega, dv0, alpha0, delta0) jointly (or (dv0, alpha0, delta0) at a given
+omega) from a random population (seeding it with omega* made DE/best/1 collapse onto that
+valley, measured); then (omega searched) the 1-D omega search above at the DE's best kick;
+then bounded Powell polishes of all the variables (omega within +-polish_halfwidth,
+re-centred while it ends on that box's edge) from the best point and from each seed. After
+~60 revolutions the end energy is set by where the lunar encounters fall, so the landscape
+is extremely rugged and the result depends on the budget and the seed (measured,
+docs/results/cr3bp-halo-notes.md): it is the best point this budget found, not a certified
+global maximum.
 """
 from __future__ import annotations
 
@@ -89,14 +93,16 @@ def search_omega(rp_lu: float, ra_lu: float, tau_max: float, mu: float, T: float
 
 @dataclass(frozen=True)
 class KickSearchOptions:
-    population: int = 24
-    generations: int = 16
+    population: int = 40
+    generations: int = 30
     f: float = 0.8
     cr: float = 0.9
     seed: int = 1
     polish_halfwidth: float = 0.01      # rad of omega around the DE best
     polish_maxfev: int = 240            # spirals of one Powell polish
-    polish_rounds: int = 3              # Powell re-centrings at most (omega on the box edge)
+    polish_rounds: int = 2              # Powell re-centrings at most (omega on the box edge)
+    polish_starts: int = 3              # Powell from the best point, then from the seeds
+    seed_de: bool = False               # the seeds in the DE's initial population
     energy: str = "kepler"
 
 
@@ -160,9 +166,13 @@ def search_departure(rp_lu: float, ra_lu: float, tau_max: float, mu: float, T: f
         lower = np.array([lo, -math.pi, -math.pi / 2])
         upper = np.array([hi, math.pi, math.pi / 2])
         seeds = [[lo, 0.0, 0.0], [hi, 0.0, 0.0]]
-    rng = np.random.default_rng(opts.seed)
-    pop = lower + rng.random((opts.population, len(lower))) * (upper - lower)
-    pop[:len(seeds)] = seeds
+    for x in seeds:
+        full(x)
+    pop = None
+    if opts.seed_de:
+        rng = np.random.default_rng(opts.seed)
+        pop = lower + rng.random((opts.population, len(lower))) * (upper - lower)
+        pop[:len(seeds)] = seeds
     de = DifferentialEvolution(lower, upper, population=opts.population, f=opts.f,
                                cr=opts.cr, max_generations=opts.generations,
                                tolerance=-np.inf, stagnation_window=opts.generations + 1,
@@ -176,20 +186,34 @@ def search_departure(rp_lu: float, ra_lu: float, tau_max: float, mu: float, T: f
         r = search_omega(rp_lu, ra_lu, tau_max, mu, T, c,
                          OmegaSearchOptions(energy=opts.energy, seed=opts.seed), kick_vu=kick)
         samples += [(om, *kick, e) for om, e in r.samples]
-    best = max(samples, key=lambda s: s[4])
     h = opts.polish_halfwidth
-    for _ in range(opts.polish_rounds if opts.polish_maxfev > 0 else 0):
-        x_best = np.array(best[:4] if omega is None else best[1:4], float)
-        pl, pu = lower.copy(), upper.copy()
-        if omega is None:
-            pl[0], pu[0] = x_best[0] - h, x_best[0] + h
-        minimize(lambda x: -full(x), x_best, method="Powell", bounds=list(zip(pl, pu)),
-                 options=dict(maxfev=opts.polish_maxfev, xtol=1e-9, ftol=1e-13))
-        new = max(samples, key=lambda s: s[4])
-        moved = omega is None and new[4] > best[4] and \
-            abs((new[0] - x_best[0] + math.pi) % TWO_PI - math.pi) > 0.9 * h
-        best = new
-        if not moved:
-            break
+
+    def polish(start):
+        """Powell from one sample, re-centred while omega ends on the box edge."""
+        best = start
+        for _ in range(opts.polish_rounds):
+            x0 = np.array(best[:4] if omega is None else best[1:4], float)
+            x0[-2] = min(max(x0[-2], -math.pi), math.pi)
+            pl, pu = lower.copy(), upper.copy()
+            if omega is None:
+                pl[0], pu[0] = x0[0] - h, x0[0] + h
+            k = len(samples)
+            minimize(lambda x: -full(x), x0, method="Powell", bounds=list(zip(pl, pu)),
+                     options=dict(maxfev=opts.polish_maxfev, xtol=1e-9, ftol=1e-13))
+            new = max(samples[k:] + [best], key=lambda s: s[4])
+            moved = omega is None and new[4] > best[4] and \
+                abs((new[0] - x0[0] + math.pi) % TWO_PI - math.pi) > 0.9 * h
+            best = new
+            if not moved:
+                break
+
+    # polish the best point so far, then the seeds (the landscape is dominated by where the
+    # lunar encounters fall: a seed's own valley can beat the DE's)
+    starts = [max(samples, key=lambda s: s[4])]
+    starts += [s for s in samples[:len(seeds)] if s not in starts]
+    if opts.polish_maxfev > 0:
+        for st in starts[:opts.polish_starts]:
+            polish(st)
+    best = max(samples, key=lambda s: s[4])
     return DepartureSearchResult(best[0], best[1], best[2], best[3], best[4], len(samples),
                                  time.perf_counter() - t0, om0, e0, samples)
