@@ -13,6 +13,14 @@ pipeline with the kick switched on,
 
     python bench/cr3bp_pipeline.py paper001-gto-l1halo --override definition.dv0_bounds_km_s=0,0.1
 
+    python bench/cr3bp_gto_dv0.py --local
+
+--local: around the stored no-kick solution (solutions/paper001-gto-l1halo.json, omega and
+chi fixed, the leg's bang-bang re-solved from its costates): d m_f / d Delta v0 by central
+differences (+-1 mm/s) along the perigee velocity, the radial and the normal, and the
+continuation in a prograde kick (steps from 1 cm/s, warm-started) until the fixed-chi
+bang-bang family stops converging.
+
 Last line: one JSON object.
 """
 import argparse
@@ -42,7 +50,50 @@ def _end(pb):
                 m_end_kg=float(s[6] * pb.spacecraft.m0_kg))
 
 
+def local():
+    import dataclasses
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from orbit_opt.cr3bp import store
+    from test_cr3bp_gto import _problem_of, _z_of
+    rec = store.load("gto-l1halo")
+    base = _problem_of(rec)
+    chi = np.array([rec["chi"][k] for k in base.chi_names])
+    leg = base.leg_solver()
+    m0 = base.spacecraft.m0_kg
+
+    def solve(dv, al, de, z):
+        pb = dataclasses.replace(base, dv0_bounds_km_s=(0.0, 0.1), dv0_kick=(dv, al, de))
+        return leg.bang_bang(*pb.boundary(chi), z)
+    t = time.perf_counter()
+    z0 = _z_of(rec)
+    h = 1e-6                                   # km/s
+    grad = {}
+    for name, (p, m) in dict(tangential=((0, 0), (math.pi, 0)),
+                             radial=((math.pi / 2, 0), (-math.pi / 2, 0)),
+                             normal=((0, math.pi / 2), (0, -math.pi / 2))).items():
+        rp, rm = solve(h, *p, z0), solve(h, *m, z0)
+        grad[name] = (rp.m_f - rm.m_f) * m0 / (2 * h * 1000.0) \
+            if rp.converged and rm.converged else None      # kg per m/s
+    dv, step, z, last = 0.0, 1e-5, z0, None
+    while step > 1e-7 and dv < 0.1:
+        r = solve(dv + step, 0.0, 0.0, z)
+        if r.converged:
+            dv, z, last = dv + step, r.z, r
+            step = min(step * 1.5, 1e-3)
+        else:
+            step /= 2
+    out = dict(case="gto-l1halo local kick", m_f_no_kick_kg=rec["m_f_kg"],
+               dmf_ddv0_kg_per_m_s=grad, prograde_continuation_reached_m_s=dv * 1000.0,
+               m_f_there_kg=None if last is None else last.m_f * m0,
+               switches_there=None if last is None else len(last.switch_times),
+               chi=rec["chi"], omega=rec["departure"]["omega"],
+               wall_s=round(time.perf_counter() - t, 2))
+    print(json.dumps(out))
+
+
 def main():
+    if "--local" in sys.argv[1:]:
+        return local()
     ap = argparse.ArgumentParser()
     ap.add_argument("--dv0", default="0,0.1", help="kick bounds LO,HI [km/s]")
     ap.add_argument("--tau-max", type=float, default=TAU_MAX_TABLE7)
