@@ -296,3 +296,21 @@ def test_bad_kick_bounds_are_rejected_naming_the_field(graph, value):
     d["definition"]["dv0_bounds_km_s"] = value
     r = _define(graph, d)
     assert not r.ok and "definition.dv0_bounds_km_s" in r.error, r.error
+
+
+@pytest.mark.parametrize("value, ok", [([0.0, 0.06], True), ([-0.1, 0.2], False),
+                                       ([0.3, 0.1], False), ([0.0, 9.0], False)])
+def test_gto_kick_bounds_through_define_problem(graph, value, ok):
+    """The GTO case's optional perigee kick (sections 5.4.1-5.4.2) through DefineProblem:
+    accepted bounds define the problem (validate only: its step 1 is not run here), bad
+    ones are rejected naming definition.dv0_bounds_km_s."""
+    d = catalogue.builtin("paper001-gto-l1halo").to_dict()
+    d["name"] = d["definition"]["name"] = "user-gto-kick"
+    d["definition"]["dv0_bounds_km_s"] = value
+    m = M.TransferProblem(name=d["name"], dynamics="cr3bp", definition_json=json.dumps(d))
+    r = graph.call(S.DefineProblem, "/orbit_opt/define_problem",
+                   S.DefineProblem.Request(problem=m, validate_only=True))
+    if ok:
+        assert r.ok, r.error
+    else:
+        assert not r.ok and "definition.dv0_bounds_km_s" in r.error, r.error
