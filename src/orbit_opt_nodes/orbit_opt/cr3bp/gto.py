@@ -184,16 +184,6 @@ class GtoToHaloProblem(CurveToHaloChi):
                       self.c, self.energy, int(self.omega_seed))
 
     # -- the optional initial kick -------------------------------------------------------------
-    @property
-    def kick(self) -> bool:
-        """Whether the departure carries an initial impulse (dv0_bounds_km_s upper > 0)."""
-        return self.dv0_bounds_km_s[1] > 0.0
-
-    @property
-    def km_s_to_vu(self) -> float:
-        """1 km/s in L/TU."""
-        return self.constants.time_s / self.constants.length_km
-
     def departure_search(self):
         """Step (1) with the kick on and dv0_kick not given: omega_search.search_departure's
         result (cached per process; omega fixed if given). None otherwise."""
@@ -252,10 +242,6 @@ class GtoToHaloProblem(CurveToHaloChi):
     def spiral(self) -> spiral.Spiral:
         return _spiral(tuple(map(float, self.start_state)), float(self.tau_s_bounds[1]),
                        self.constants.mu, self.T, self.c)
-
-    @property
-    def halo2(self):
-        return self.arrival.orbit(self.constants)
 
     @property
     def act_origin(self):

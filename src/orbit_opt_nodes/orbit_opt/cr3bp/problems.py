@@ -89,7 +89,26 @@ def _check_spacecraft(sc):
         raise ValueError(f"spacecraft must be a Spacecraft, got {type(sc).__name__}")
 
 
-class CurveToHaloChi:
+class ToHalo:
+    """What every CR3BP problem that ends on a halo shares: the arrival orbit, the speed
+    unit, and whether the departure carries a kick (dv0_bounds_km_s upper > 0; a problem
+    without that field has none: a halo departure, section 5.4.1)."""
+
+    @property
+    def halo2(self):
+        return self.arrival.orbit(self.constants)
+
+    @property
+    def km_s_to_vu(self) -> float:
+        """1 km/s in L/TU."""
+        return self.constants.time_s / self.constants.length_km
+
+    @property
+    def kick(self) -> bool:
+        return getattr(self, "dv0_bounds_km_s", (0.0, 0.0))[1] > 0.0
+
+
+class CurveToHaloChi(ToHalo):
     """chi = (TOF [TU], tau on the departure curve [TU], tau_h on the arrival halo [TU]), for
     departures that are a curve in time (a halo orbit, the spiral). A subclass gives
     `_departure_curve()` (an object with state(t) and its t-derivative) and the bound
@@ -153,10 +172,6 @@ class HaloToHaloProblem(CurveToHaloChi):
     @property
     def halo1(self):
         return self.departure.orbit(self.constants)
-
-    @property
-    def halo2(self):
-        return self.arrival.orbit(self.constants)
 
     act_origin = (0.0, 0.0, 0.0)
 
@@ -260,7 +275,7 @@ def _dv0_bounds(b):
 
 
 @dataclass(frozen=True)
-class CircularToHaloProblem:
+class CircularToHaloProblem(ToHalo):
     """Section 5.5.1: geocentric circular orbit r0 (Omega, i, theta free) -> halo (tau_h).
     Default: r0 = 125 000 km, 1500 kg, 0.33 N, 3800 s, L1 8000 km, TOF [30, 50] d.
 
@@ -304,26 +319,12 @@ class CircularToHaloProblem:
                                ("tof", "Omega", "i", "theta", "tau_h", "dv0_km_s", "alpha0",
                                 "delta0"))
 
-    @property
-    def kick(self) -> bool:
-        """Whether chi carries the initial impulse (dv0_km_s, alpha0, delta0)."""
-        return self.dv0_bounds_km_s[1] > 0.0
-
-    @property
-    def km_s_to_vu(self) -> float:
-        """1 km/s in L/TU."""
-        return self.constants.time_s / self.constants.length_km
-
     def _departure_args(self, chi):
         """(Omega, i, theta[, dv0 L/TU, alpha0, delta0]) of circular_state from chi."""
         a = [float(v) for v in chi[1:4]]
         if self.kick:
             a += [float(chi[5]) * self.km_s_to_vu, float(chi[6]), float(chi[7])]
         return a
-
-    @property
-    def halo2(self):
-        return self.arrival.orbit(self.constants)
 
     @property
     def act_origin(self):
