@@ -1,0 +1,163 @@
+"""The parametric NLP over chi on a tracked family of extremals (paper 001 section 5.4.3):
+maximise value(chi) (m_f) with SLSQP, every point a converged solution tracked from the last
+one (tracking.py), for any dynamics.
+
+The dynamics brings `evaluate(chi) -> Evaluation` (converged or not, the value, its gradient
+in chi, whatever it wants back) and the variable scaling. SLSQP runs on y, chi = offset +
+y * scale (offset None: chi = y * scale). Around it:
+- a cache of evaluations keyed by y (rounded to key_decimals, or exact);
+- a failed point costs failed_cost (larger than any -value), so the line search backs off;
+- bounds on chi, components held fixed, an optional trust box of half-width trust_radius
+  (in y) around the start, linear constraints a . chi <= b;
+- an optional wall budget: once it has run out, a new point stops the NLP (stop "budget");
+- the best converged feasible point seen (optionally seeded with the start) is returned when
+  SLSQP stopped on a failed point or ran out of budget, and, with keep="if_not_worse", also
+  when the final point is worse than it (keep="final": the final point whenever it converged).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from scipy.optimize import minimize
+
+
+@dataclass
+class Evaluation:
+    """One point of the family. gradient: d value / d chi (finite; None for a failed point
+    gives a zero SLSQP gradient)."""
+    ok: bool
+    value: float = math.nan
+    gradient: np.ndarray | None = None
+    payload: Any = None
+
+
+@dataclass
+class FamilyOptimum:
+    chi: np.ndarray
+    value: float
+    gradient: np.ndarray | None
+    payload: Any
+    nit: int                  # SLSQP iterations (-1: stopped by the budget)
+    evaluations: int          # distinct points evaluated (cache entries)
+    wall_s: float
+    message: str              # SLSQP's message
+    success: bool             # SLSQP's success flag (False when stopped by the budget)
+    stopped: str | None       # None | "budget" | "off_family" (SLSQP ended on a failed point)
+    from_best: bool           # the returned point is the best seen, not SLSQP's final one
+    history: list = field(default_factory=list)   # (chi, value, ok) per evaluation, in order
+
+
+class NoConvergedPoint(RuntimeError):
+    """The NLP ended without one converged point (not even its start): the candidate fails,
+    the request is not invalid."""
+
+
+class _Budget(Exception):
+    pass
+
+
+def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None,
+             trust_radius: float | None = None, linear=(), maxiter: int = 40,
+             ftol: float = 1e-9, failed_cost: float = 1e3, key_decimals: int | None = None,
+             max_wall_s: float | None = None, t_start: float | None = None,
+             best0: tuple | None = None, feasible: Callable | None = None,
+             keep: str = "final", clip_final: bool = False,
+             feas_tol: float = 1e-9) -> FamilyOptimum:
+    """SLSQP over chi maximising evaluate(chi).value.
+
+    bounds: (lo, hi) per chi component; fixed: bool per component held at chi0; linear:
+    [(a, b)] meaning a . chi <= b; best0: (chi, Evaluation) of a converged start that counts
+    as the best so far; feasible(chi) -> bool (default: within bounds and the linear
+    constraints up to feas_tol); clip_final: evaluate SLSQP's final y clipped to the bounds.
+    Raises NoConvergedPoint when the best point is needed and there is none."""
+    if keep not in ("final", "if_not_worse"):
+        raise ValueError(f"keep must be 'final' or 'if_not_worse', got {keep!r}")
+    t_start = time.perf_counter() if t_start is None else t_start
+    scale = np.asarray(scale, float)
+    n = len(scale)
+    lo_x = np.array([b[0] for b in bounds], float)
+    hi_x = np.array([b[1] for b in bounds], float)
+
+    def to_y(x):
+        x = np.asarray(x, float)
+        return x / scale if offset is None else (x - offset) / scale
+
+    def to_x(y):
+        y = np.asarray(y, float)
+        return y * scale if offset is None else offset + y * scale
+
+    def default_feasible(x):
+        return (bool(np.all(x >= lo_x - feas_tol) and np.all(x <= hi_x + feas_tol)) and
+                all(float(np.dot(a, x)) <= b + feas_tol for a, b in linear))
+
+    is_feasible = feasible or default_feasible
+    cache = {}
+    history = []
+    best = [None if best0 is None else (np.array(best0[0], float), best0[1])]
+
+    def point(y):
+        key = tuple(np.round(y, key_decimals)) if key_decimals is not None \
+            else tuple(float(v) for v in y)
+        if key not in cache:
+            if max_wall_s is not None and cache and time.perf_counter() - t_start > max_wall_s:
+                raise _Budget()
+            x = to_x(y)
+            e = evaluate(x)
+            history.append((x.copy(), e.value if e.ok else math.nan, bool(e.ok)))
+            if e.ok:
+                jac = -e.gradient * scale
+                if is_feasible(x) and (best[0] is None or e.value > best[0][1].value):
+                    best[0] = (x, e)
+            else:
+                jac = np.zeros(n) if e.gradient is None else -e.gradient * scale
+            cache[key] = (x, e, -e.value if e.ok else failed_cost, jac)
+        return cache[key]
+
+    y0 = to_y(chi0)
+    y_lo, y_hi = to_y(lo_x), to_y(hi_x)
+    hold = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
+    y_bounds = []
+    for j in range(n):
+        if hold[j]:
+            y_bounds.append((y0[j], y0[j]))
+        elif trust_radius is None:
+            y_bounds.append((y_lo[j], y_hi[j]))
+        else:
+            y_bounds.append((max(y_lo[j], y0[j] - trust_radius), min(y_hi[j], y0[j] + trust_radius)))
+    cons = []
+    for a, b in linear:
+        a = np.asarray(a, float)
+        w = a * scale                       # a . chi = w . y (+ a . offset)
+        c = b if offset is None else b - float(np.dot(a, offset))
+        cons.append({"type": "ineq", "fun": (lambda y, w=w, c=c: c - w @ y),
+                     "jac": (lambda y, w=w: -w)})
+    stopped, nit, message, success = None, -1, "", False
+    final = None
+    try:
+        opt = minimize(lambda y: point(y)[2], y0, jac=lambda y: point(y)[3], method="SLSQP",
+                       bounds=y_bounds, constraints=cons,
+                       options={"maxiter": maxiter, "ftol": ftol})
+        nit, message, success = int(getattr(opt, "nit", 0)), str(opt.message), bool(opt.success)
+        y = np.clip(opt.x, y_lo, y_hi) if clip_final else opt.x
+        e = point(y)[1]
+        final = (to_x(y), e)      # chi of this y (a cache hit may be another y within 1e-14)
+        if not e.ok:
+            stopped = "off_family"
+    except _Budget:
+        stopped, nit, success = "budget", -1, False
+        message = f"stopped: wall-time budget {max_wall_s:g} s"
+    use_best = stopped is not None or (
+        keep == "if_not_worse" and best[0] is not None and final[1].value < best[0][1].value)
+    if use_best:
+        if best[0] is None:
+            raise NoConvergedPoint("no converged point in the NLP")
+        x, e = best[0]
+    else:
+        x, e = final
+    return FamilyOptimum(np.array(x, float), float(e.value), e.gradient, e.payload, nit,
+                         len(cache), time.perf_counter() - t_start, message, success, stopped,
+                         use_best, history)
