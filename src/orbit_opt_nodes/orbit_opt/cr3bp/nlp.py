@@ -22,8 +22,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
+from ..shooting.family_nlp import Evaluation, maximise
+from ..shooting.tracking import track_line
 from .leg import LegResult, LegSolver, RouteOptions
 
 
@@ -102,29 +103,28 @@ class ChiEvaluator:
         return point._dz
 
     def track(self, chi, start: Point | None = None, max_halvings: int = 6) -> LegResult:
-        """Solution at chi walked from `start` (default: the nearest archived point)."""
+        """Solution at chi walked from `start` (default: the nearest archived point):
+        shooting.tracking.track_line with the first-order predictor z + dz/dchi dchi, steps a
+        fraction of the remaining way, at most 100 solves. Not reached: leg.result at chi
+        from the last accepted point's z (converged only if that z happens to fit)."""
         start = start or self.nearest(chi)
         chi = np.asarray(chi, float)
         if start is None:
             raise ValueError("track needs a converged start point")
-        cur = start
-        step = 1.0
-        for _ in range(100):
-            target = cur.chi + step * (chi - cur.chi) if step < 1.0 else chi
-            z_pred = cur.res.z + self.sensitivity(cur) @ (target - cur.chi)
-            x0, xf, tof = self.problem.boundary(target)
-            r = self.solve_at(x0, xf, tof, z_pred)
-            if r.converged:
-                if step >= 1.0:
-                    return r
-                cur = Point(target, r)
-                step = min(1.0, 2.0 * step)
-                continue
-            step *= 0.5
-            if step < 0.5 ** max_halvings:
-                break
+
+        def solve(c, z_pred):
+            r = self.solve_at(*self.problem.boundary(c), z_pred)
+            return Point(c, r) if r.converged else None
+
+        def predictor(cur, cur_chi, c):
+            return cur.res.z + self.sensitivity(cur) @ (c - cur.chi)
+
+        t = track_line(start.chi, start, chi, solve, halvings=max_halvings,
+                       step_of="remaining", predictor=predictor, max_tries=100)
+        if t.reached:
+            return t.state.res
         x0, xf, tof = self.problem.boundary(chi)
-        return self.leg.result(x0, xf, tof, cur.res.z, self.law, self.p)
+        return self.leg.result(x0, xf, tof, t.state.res.z, self.law, self.p)
 
     def gradient(self, chi, res: LegResult, start: Point | None = None) -> np.ndarray:
         """d m_f / d chi (fraction of m0 per unit of chi): costates (bang-bang) or central
@@ -176,48 +176,33 @@ def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e
              max_step: float | None = None) -> NlpResult:
     """Maximise m_f over chi in the problem's box from a converged point (SLSQP in chi
     scaled to [0, 1]; a failed evaluation returns a large cost so the line search backs
-    off). max_step: optional box around the start (scaled units) for the whole run."""
+    off). max_step: optional box around the start (scaled units) for the whole run.
+    The driver is shooting.family_nlp.maximise; each point is tracked from the last
+    converged one; the best converged point seen (the start included) is returned when the
+    final one is worse or failed."""
     t0 = time.perf_counter()
     lo, hi = ev.lo, ev.hi
-    scale = hi - lo
-    cache = {}
-    hist = []
     last = [start]
-    best = [start]
 
-    def get(s):
-        key = tuple(np.round(s, 14))
-        if key not in cache:
-            chi = lo + np.asarray(s) * scale
-            r = ev.track(chi, last[0])
-            if r.converged:
-                p = ev.add(chi, r)
-                last[0] = p
-                g = ev.gradient(chi, r)
-                if not np.all(np.isfinite(g)):
-                    g = np.nan_to_num(g)
-                cache[key] = (-r.m_f, -g * scale, r)
-                hist.append((chi.copy(), r.m_f))
-                if r.m_f > best[0].m_f:
-                    best[0] = p
-            else:
-                cache[key] = (1e3, np.zeros(len(s)), r)
-        return cache[key]
+    def evaluate(chi):
+        r = ev.track(chi, last[0])
+        if not r.converged:
+            return Evaluation(False, payload=r)
+        last[0] = ev.add(chi, r)
+        g = ev.gradient(chi, r)
+        if not np.all(np.isfinite(g)):
+            g = np.nan_to_num(g)
+        return Evaluation(True, r.m_f, g, r)
 
-    s0 = ev._scaled(start.chi)
-    if max_step is None:
-        bounds = [(0.0, 1.0)] * len(s0)
-    else:
-        bounds = [(max(0.0, a - max_step), min(1.0, a + max_step)) for a in s0]
-    opt = minimize(lambda s: get(s)[0], s0, jac=lambda s: get(s)[1], method="SLSQP",
-                   bounds=bounds, options={"maxiter": maxiter, "ftol": ftol})
-    s = np.clip(opt.x, 0.0, 1.0)
-    f, g, r = get(s)
-    chi = lo + s * scale
-    if not r.converged or r.m_f < best[0].m_f:   # report the best converged point seen
-        chi, r = best[0].chi, best[0].res
-    return NlpResult(chi, r, ev.gradient(chi, r), int(getattr(opt, "nit", 0)), len(cache),
-                     bool(opt.success), str(opt.message), time.perf_counter() - t0, hist)
+    o = maximise(evaluate, start.chi, list(zip(lo, hi)), hi - lo, offset=lo,
+                 trust_radius=max_step, maxiter=maxiter, ftol=ftol, failed_cost=1e3,
+                 key_decimals=14, t_start=t0, best0=(start.chi, Evaluation(True, start.m_f,
+                                                                          None, start.res)),
+                 keep="if_not_worse", clip_final=True)
+    chi, r = o.chi, o.payload
+    hist = [(c, v) for c, v, ok in o.history if ok]
+    return NlpResult(chi, r, ev.gradient(chi, r), o.nit, o.evaluations, o.success, o.message,
+                     time.perf_counter() - t0, hist)
 
 
 def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: int = 8,
