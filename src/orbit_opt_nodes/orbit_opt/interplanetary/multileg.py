@@ -29,12 +29,13 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..ephemeris import body_state
 from ..indirect.chain_route import ChainSolution, solve_chain
 from ..indirect.multishoot import ChainNode, ChainProblem
 from ..indirect.route import RouteOptions
+from ..shooting import family_nlp
+from ..shooting.tracking import track_line
 from . import segments
 from .guess import interpolate_states
 from .problem import InterplanetaryProblem
@@ -327,23 +328,15 @@ class ChainEvaluator:
 
     def _track(self, chi, halvings):
         """From (last_chi, last) to chi along the straight line in chi, each point a warm
-        exact bang-bang solve from the previous one: the step doubles after a success and
-        halves after a failure, down to 2^-halvings of the whole way (then None)."""
-        a = np.array(self.last_chi, float)
-        s, ds, ds_min = 0.0, 1.0, 0.5 ** halvings
-        while s < 1.0:
-            if self.deadline is not None and time.perf_counter() > self.deadline:
-                return None               # out of time (optimise's max_wall_s)
-            s_try = min(1.0, s + ds)
-            c = chi if s_try >= 1.0 else a + s_try * (chi - a)
-            sol = self._warm(c, self.last.z)
-            if sol is None:
-                ds *= 0.5
-                if ds < ds_min * (1.0 - 1e-12):
-                    return None
-                continue
-            self.last, self.last_chi, s = sol, np.array(c, float), s_try
-            ds *= 2.0
+        exact bang-bang solve from the previous one (shooting.tracking.track_line, steps a
+        fraction of the whole way): the step doubles after a success and halves after a
+        failure, down to 2^-halvings of the whole way (then None); None also once
+        self.deadline has passed."""
+        t = track_line(self.last_chi, self.last, chi, lambda c, prev: self._warm(c, prev.z),
+                       halvings=halvings, step_of="whole", deadline=self.deadline)
+        if not t.reached:
+            return None
+        self.last, self.last_chi = t.state, t.chi
         return self.last
 
     def _trackable(self) -> bool:
@@ -478,20 +471,16 @@ class ChainOptimum:
 RP_SCALE_KM = 1000.0     # r_p enters SLSQP in 1000 km (days stay days): comparable steps
 
 
-class NoConvergedPoint(RuntimeError):
-    """The NLP ended without one converged point (not even its start): the candidate fails,
-    the request is not invalid."""
-
-
-class _Budget(Exception):
-    """The NLP's wall-time budget ran out."""
+# The NLP ended without one converged point (not even its start): the candidate fails, the
+# request is not invalid (the shared driver's exception, under its old name here).
+NoConvergedPoint = family_nlp.NoConvergedPoint
 
 
 def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(),
              evaluator: ChainEvaluator | None = None, maxiter: int = 40,
              fd: bool = False, max_wall_s: float | None = None,
              free: list | None = None) -> ChainOptimum:
-    """SLSQP over chi within the problem's bounds, maximising m_f.
+    """SLSQP over chi within the problem's bounds, maximising m_f (shooting.family_nlp).
 
     Variables scaled to days and 1000 km (RP_SCALE_KM). Every point is an exact bang-bang
     solution of the evaluator's family (a point the tracking does not reach counts as
@@ -501,7 +490,6 @@ def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(
     whose re-solves converge, when the rest sits at a switching-structure change)."""
     ev = evaluator or ChainEvaluator(pb, opts)
     t_start = time.perf_counter()
-    cache = {}
     bounds = chi_bounds(pb)
     names = chi_names(pb)
     w_x = np.array([RP_SCALE_KM if n.startswith("rp_") else 1.0 for n in names])
@@ -509,62 +497,41 @@ def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(
         raise ValueError(f"free: unknown chi names {sorted(set(free) - set(names))}")
     mask = np.array([free is None or n in free for n in names])
 
-    def point(y):
-        key = tuple(float(v) for v in y)
-        if key not in cache:
-            if max_wall_s is not None and cache and time.perf_counter() - t_start > max_wall_s:
-                raise _Budget()
-            x = np.asarray(y, float) * w_x
-            s = ev.solve(x)
-            grad = gradient(pb, x, s, ev, fd=fd, needed=mask) if s.converged \
-                else np.zeros(len(x))
-            grad = np.where(np.isfinite(grad), grad, 0.0)
-            cache[key] = (x, s, grad)
-        return cache[key]
+    def evaluate(x):
+        s = ev.solve(x)
+        grad = gradient(pb, x, s, ev, fd=fd, needed=mask) if s.converged \
+            else np.zeros(len(x))
+        grad = np.where(np.isfinite(grad), grad, 0.0)
+        return family_nlp.Evaluation(bool(s.converged), s.m_f_kg, grad, s)
 
-    def fun(y):
-        s = point(y)[1]
-        return -s.m_f_kg if s.converged else 1e4
-
-    def jac(y):
-        return -point(y)[2] * w_x
-
-    cons = []
+    linear = []
     if pb.max_mission_days is not None:
         # sum of TOFs and stays <= max (e.g. GTOC3's 10 years); a linear constraint
-        w = np.array([1.0 if n.startswith(("tof_", "stay_")) else 0.0 for n in names]) * w_x
-        cons.append({"type": "ineq", "fun": lambda y: pb.max_mission_days - w @ y,
-                     "jac": lambda y: -w})
-    y0 = np.asarray(chi0, float) / w_x
-    y_bounds = [(lo / sc, hi / sc) if m else (v, v)
-                for (lo, hi), sc, m, v in zip(bounds, w_x, mask, y0)]
+        linear.append((np.array([1.0 if n.startswith(("tof_", "stay_")) else 0.0
+                                 for n in names]), pb.max_mission_days))
+
+    def feasible(x):
+        return (all(lo - 1e-9 <= v <= hi + 1e-9 for v, (lo, hi) in zip(x, bounds)) and
+                (pb.max_mission_days is None or
+                 mission_days(pb, x) <= pb.max_mission_days + 1e-9))
+
     deadline0 = ev.deadline
     if max_wall_s is not None:   # also stops the re-solves inside a point's gradient
         ev.deadline = t_start + max_wall_s
     try:
-        res = minimize(fun, y0, jac=jac, method="SLSQP",
-                       bounds=y_bounds, constraints=cons,
-                       options={"maxiter": maxiter, "ftol": 1e-9})
-        x, s, g = point(res.x)
-        nit, message = int(res.nit), str(res.message)
-        if not s.converged:       # SLSQP ended on a failed point: the best one instead
-            raise _Budget()
-    except _Budget:
-        def feasible(x):
-            return (all(lo - 1e-9 <= v <= hi + 1e-9 for v, (lo, hi) in zip(x, bounds)) and
-                    (pb.max_mission_days is None or
-                     mission_days(pb, x) <= pb.max_mission_days + 1e-9))
-        ok = [v for v in cache.values() if v[1].converged and feasible(v[0])]
-        if not ok:
-            raise NoConvergedPoint("no converged point in the NLP") from None
-        x, s, g = max(ok, key=lambda v: v[1].m_f_kg)
+        o = family_nlp.maximise(evaluate, chi0, bounds, w_x, fixed=~mask, linear=linear,
+                                maxiter=maxiter, ftol=1e-9, failed_cost=1e4,
+                                max_wall_s=max_wall_s, t_start=t_start, feasible=feasible,
+                                keep="final")
+    finally:
+        ev.deadline = deadline0
+    x, s, g, nit, message = o.chi, o.payload, o.gradient, o.nit, o.message
+    if o.stopped is not None:
         nit = -1
         over = max_wall_s is not None and time.perf_counter() - t_start > max_wall_s
         message = (f"stopped: wall-time budget {max_wall_s:.0f} s" if over else
                    "stopped: SLSQP ended on a point off the family") + \
             "; best converged point returned"
-    finally:
-        ev.deadline = deadline0
     if pb.max_mission_days is not None and mission_days(pb, x) > pb.max_mission_days + 1e-9:
         message += f"; mission {mission_days(pb, x):.3f} d > {pb.max_mission_days} d"
     active = [n for n, v, (lo, hi) in zip(names, x, bounds)
