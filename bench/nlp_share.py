@@ -92,6 +92,10 @@ def cr3bp_nlp(a) -> dict:
               maxiter=a.maxiter if a.maxiter is not None else s.nlp_iterations)
     if a.stop_gain is not None:
         kw["stop_gain"] = a.stop_gain / m0
+    if a.halvings is not None:
+        kw["halvings"] = a.halvings
+    if a.stop_failed is not None:
+        kw["stop_failed"] = a.stop_failed
     t = time.perf_counter()
     o = nlp.optimise_tr(ev, start, **kw)
     wall = time.perf_counter() - t
@@ -162,6 +166,10 @@ def main():
     ap.add_argument("--maxiter", type=int, default=None)
     ap.add_argument("--stop-gain", type=float, default=None,
                     help="optimise_tr stop_gain [kg] (only where the code has it)")
+    ap.add_argument("--halvings", type=int, default=None,
+                    help="optimise_tr halvings (only where the code has it)")
+    ap.add_argument("--stop-failed", type=float, default=None,
+                    help="optimise_tr stop_failed (only where the code has it)")
     ap.add_argument("--max-wall", type=float, default=None)
     ap.add_argument("--dump", default=None)
     a = ap.parse_args()

@@ -173,19 +173,20 @@ class NlpResult:
 
 
 def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e-12,
-             max_step: float | None = None) -> NlpResult:
+             max_step: float | None = None, halvings: int = 6) -> NlpResult:
     """Maximise m_f over chi in the problem's box from a converged point (SLSQP in chi
     scaled to [0, 1]; a failed evaluation returns a large cost so the line search backs
-    off). max_step: optional box around the start (scaled units) for the whole run.
-    The driver is shooting.family_nlp.maximise; each point is tracked from the last
-    converged one; the best converged point seen (the start included) is returned when the
-    final one is worse or failed."""
+    off). max_step: optional box around the start (scaled units) for the whole run;
+    halvings: a point the tracking does not reach with steps down to 2^-halvings of the way
+    counts as failed. The driver is shooting.family_nlp.maximise; each point is tracked from
+    the last converged one; the best converged point seen (the start included) is returned
+    when the final one is worse or failed."""
     t0 = time.perf_counter()
     lo, hi = ev.lo, ev.hi
     last = [start]
 
     def evaluate(chi):
-        r = ev.track(chi, last[0])
+        r = ev.track(chi, last[0], max_halvings=halvings)
         if not r.converged:
             return Evaluation(False, payload=r)
         last[0] = ev.add(chi, r)
@@ -206,17 +207,20 @@ def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e
 
 
 def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: int = 8,
-                maxiter: int = 25, ftol: float = 1e-12, min_gain: float = 1e-9) -> NlpResult:
+                maxiter: int = 25, ftol: float = 1e-12, min_gain: float = 1e-9,
+                halvings: int = 6, stop_failed: float | None = None) -> NlpResult:
     """SLSQP in a box of half-width `radius` (scaled chi) around the current point,
     re-centred while the result sits on the box edge: keeps every tracked step short (the
     extremal families are strongly nonlinear in chi: a 1 % step leaves a predictor
-    residual ~0.1 on L1 -> L2)."""
+    residual ~0.1 on L1 -> L2). halvings: see optimise. stop_failed: also stop after a
+    round in which at least this fraction of the evaluations failed (the edge it ended on is
+    the family's, e.g. an arc-birth tangency, not the box's); None: off."""
     t0 = time.perf_counter()
     cur = start
     total_nfev, total_nit, hist = 0, 0, []
     o = None
     for _ in range(rounds):
-        o = optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=radius)
+        o = optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=radius, halvings=halvings)
         total_nfev += o.nfev
         total_nit += o.nit
         hist += o.history
@@ -226,7 +230,9 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
                          & (s_new > 1e-9) & (s_new < 1 - 1e-9))
         gain = o.res.m_f - cur.m_f
         cur = Point(np.array(o.chi), o.res)
-        if not on_edge or moved < 1e-9 or gain < min_gain:
+        failed = (o.nfev - len(o.history)) / max(o.nfev, 1)
+        if not on_edge or moved < 1e-9 or gain < min_gain or \
+                (stop_failed is not None and failed >= stop_failed):
             break
     o.nfev, o.nit, o.history = total_nfev, total_nit, hist
     o.wall_s = time.perf_counter() - t0
