@@ -127,7 +127,8 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
         elif trust_radius is None:
             y_bounds.append((y_lo[j], y_hi[j]))
         else:
-            y_bounds.append((max(y_lo[j], y0[j] - trust_radius), min(y_hi[j], y0[j] + trust_radius)))
+            y_bounds.append((max(y_lo[j], y0[j] - trust_radius),
+                             min(y_hi[j], y0[j] + trust_radius)))
     cons = []
     for a, b in linear:
         a = np.asarray(a, float)
