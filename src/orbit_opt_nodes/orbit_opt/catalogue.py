@@ -75,7 +75,11 @@ def _paper001_cr3bp() -> list[dict]:
     from .cr3bp.gto import GtoToHaloProblem
     gto = cp.to_definition(GtoToHaloProblem(name="paper001-gto-l1halo"))
     return [
+        # trust box 0.0075 / 3 halvings: from the same bang-bang start 997.7910 kg in 166
+        # NLP evaluations (9 s) against 997.7874 kg in 244 (23 s) with 0.005 / 6
+        # (docs/results/cr3bp-halo-notes.md, "Shared NLP"); 0.02 was worse (997.7642)
         dict(name=l1l2["name"], definition=l1l2, dynamics="cr3bp",
+             search=dict(nlp_radius=0.0075, nlp_halvings=3),
              description="Paper 001 section 5.5.3, Tables 9-10: L1 -> L2 halo (A_z 8000 km), "
                          "1000 kg, 0.5 N, 3000 s, TOF 5-35 d (paper: m_f/m0 0.9974)"),
         # ~9.5 revolutions: the tangential starts are the only ones that converged at all in

@@ -497,7 +497,8 @@ CR3BP_METHODS = ("auto", "multistep")
 class CR3BPSearchSettings(SearchSettings):
     """SearchSettings for CR3BP problems, plus the route's budget: ACT starts per energy row
     (Table 10's box), tangential ACT starts (k T_max along the velocity; multi-revolution
-    geocentric departures), and the bang-bang NLP's trust box (scaled chi) and re-centrings."""
+    geocentric departures), and the bang-bang NLP's trust box (scaled chi), re-centrings
+    and tracked-step halvings."""
     population: int = 16
     generations: int = 4
     energy_starts: int = 4
@@ -505,6 +506,7 @@ class CR3BPSearchSettings(SearchSettings):
     nlp_radius: float = 0.005
     nlp_rounds: int = 60
     nlp_iterations: int = 15
+    nlp_halvings: int = 6          # tracked-step halvings before a point counts as failed
 
 
 @dataclass
@@ -585,7 +587,7 @@ def validate_cr3bp(p: CR3BPProblem) -> None:
     _check_ints(s, "search", (("population", 5, 2000), ("generations", 0, 100000),
                               ("seed", 0, 2**31 - 1), ("candidates", 1, 100),
                               ("energy_starts", 0, 100), ("nlp_rounds", 0, 10000),
-                              ("nlp_iterations", 1, 1000)))
+                              ("nlp_iterations", 1, 1000), ("nlp_halvings", 0, 30)))
     if not 0.0 < _num(s.f, "search.f") <= 2.0:
         raise ProblemError(f"search.f: must be in (0, 2], got {s.f}")
     if not 0.0 <= _num(s.cr, "search.cr") <= 1.0:

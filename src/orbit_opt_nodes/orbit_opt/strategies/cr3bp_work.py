@@ -212,7 +212,7 @@ def route_job(problem, params, on_progress) -> JobResult:
     t = time.perf_counter()
     if s.nlp_rounds > 0:
         o = optimise_tr(ev, start, radius=s.nlp_radius, rounds=s.nlp_rounds,
-                        maxiter=s.nlp_iterations)
+                        maxiter=s.nlp_iterations, halvings=s.nlp_halvings)
         final = Point(o.chi, o.res) if o.res.converged and o.res.m_f >= bb.m_f else start
         msg, nfev = o.message, o.nfev
     else:
