@@ -223,6 +223,7 @@ def _edit(path, value):
     (_edit(["type"], "spiral"), "definition.type"),
     (lambda d: d.__setitem__("method", "ihm"), "method"),
     (lambda d: d["search"].__setitem__("nlp_radius", 0.0), "search.nlp_radius"),
+    (lambda d: d["search"].__setitem__("nlp_halvings", -1), "search.nlp_halvings"),
 ])
 def test_bad_cr3bp_definitions_are_rejected_naming_the_field(graph, edit, expect):
     d = copy.deepcopy(_user_problem())
