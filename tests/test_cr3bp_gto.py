@@ -183,8 +183,10 @@ def test_stored_gto_leg_is_a_bang_bang_root_and_its_costate_gradient_is_right():
 
 # ------------------------------------------------------------------------------ validation
 
-def _gto_def(**edits):
-    d = to_definition(GtoToHaloProblem(name="user-gto"))
+def _gto_def(problem=None, **edits):
+    """A GTO definition (default: the paper's case named user-gto) with edits: a__b=v sets
+    d[a][b] = v."""
+    d = to_definition(problem or GtoToHaloProblem(name="user-gto"))
     for path, v in edits.items():
         node = d
         keys = path.split("__")

@@ -13,7 +13,7 @@ from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.cr3bp.omega_search import search_omega
 from orbit_opt.cr3bp.problems import from_definition, kick_direction, to_definition
 
-from test_cr3bp_gto import _problem_of, _stored_gto, _z_of
+from test_cr3bp_gto import _gto_def, _problem_of, _stored_gto, _z_of
 from test_cr3bp_transfer import _check_stored
 
 C = EARTH_MOON
@@ -186,14 +186,7 @@ def test_kicked_record_fails_when_the_kick_is_not_subtracted(kicked_record):
 # ---------------------------------------------------------------------------- definitions
 
 def _def(**edits):
-    d = to_definition(GtoToHaloProblem(name="user-gto-kick", dv0_bounds_km_s=(0.0, 0.1)))
-    for path, v in edits.items():
-        node = d
-        keys = path.split("__")
-        for k in keys[:-1]:
-            node = node[k]
-        node[keys[-1]] = v
-    return d
+    return _gto_def(GtoToHaloProblem(name="user-gto-kick", dv0_bounds_km_s=(0.0, 0.1)), **edits)
 
 
 def test_kick_definition_round_trip():

@@ -279,6 +279,21 @@ def test_circular_state_geometry():
 
 # ------------------------------------------------------------------------- stored solutions
 
+def _without_kick(sol, dep, r, v_in):
+    """(inertial velocity before the departure's kick, unit u, dv [L/TU]): the record's
+    dv0_km_s u subtracted, u checked against (alpha0, delta0) in the frame of the velocity
+    before the kick (u_t), the radius (u_r) and their normal."""
+    u = np.array(dep["dv0_direction"]["unit"])
+    dv = dep["dv0_km_s"] * sol["time_unit_s"] / sol["length_unit_km"]
+    assert 0 <= dep["dv0_km_s"] <= 5.0 and np.linalg.norm(u) == pytest.approx(1.0)
+    v_in = v_in - dv * u
+    u_r, u_t = r / np.linalg.norm(r), v_in / np.linalg.norm(v_in)
+    a, d = dep["dv0_direction"]["alpha0"], dep["dv0_direction"]["delta0"]
+    assert np.allclose(u, math.cos(d) * (math.cos(a) * u_t + math.sin(a) * u_r)
+                       + math.sin(d) * np.cross(u_r, u_t), atol=1e-12)
+    return v_in, u, dv
+
+
 def _check_stored(case, pos_tol=1e-7, vel_tol=1e-6):
     """case: a stored solution's name, or a record (store.build_record's dict)."""
     sol = stored(case) if isinstance(case, str) else case
@@ -298,16 +313,8 @@ def _check_stored(case, pos_tol=1e-7, vel_tol=1e-6):
         v_in = s0[3:6] + np.array([-r[1], r[0], 0.0])
         if "dv0_km_s" in dep:
             # initial kick at the perigee (sections 5.4.1-5.4.2): the spiral starts from the
-            # perigee state + dv0 u, u at (alpha0, delta0) in the perigee velocity / radial /
-            # normal frame; the geometry below is the one of the state before the kick
-            u = np.array(dep["dv0_direction"]["unit"])
-            dv = dep["dv0_km_s"] * sol["time_unit_s"] / sol["length_unit_km"]
-            assert 0 <= dep["dv0_km_s"] <= 5.0 and np.linalg.norm(u) == pytest.approx(1.0)
-            v_in = v_in - dv * u
-            u_r, u_t = r / np.linalg.norm(r), v_in / np.linalg.norm(v_in)
-            a, d = dep["dv0_direction"]["alpha0"], dep["dv0_direction"]["delta0"]
-            assert np.allclose(u, math.cos(d) * (math.cos(a) * u_t + math.sin(a) * u_r)
-                               + math.sin(d) * np.cross(u_r, u_t), atol=1e-12)
+            # perigee state + dv0 u; the geometry below is the one of the state before it
+            v_in, u, dv = _without_kick(sol, dep, r, v_in)
             before = np.array(dep["gto_perigee_state"], float)
             assert np.allclose(before[:3], s0[:3], rtol=0, atol=0)
             assert np.allclose(before[3:6], s0[3:6] - dv * u, rtol=0, atol=1e-14)
@@ -340,16 +347,8 @@ def _check_stored(case, pos_tol=1e-7, vel_tol=1e-6):
         r = x0[:3] - np.array([-sol["mu"], 0, 0])
         v_in = x0[3:6] + np.array([-r[1], r[0], 0.0])
         if "dv0_km_s" in dep:
-            # initial kick (section 5.4.1): x0's velocity = circular velocity + dv0 u, with u
-            # at (alpha0, delta0) in the circular velocity / radial / normal frame
-            u = np.array(dep["dv0_direction"]["unit"])
-            dv = dep["dv0_km_s"] * sol["time_unit_s"] / sol["length_unit_km"]
-            assert 0 <= dep["dv0_km_s"] <= 5.0 and np.linalg.norm(u) == pytest.approx(1.0)
-            v_in = v_in - dv * u
-            u_r, u_t = r / np.linalg.norm(r), v_in / np.linalg.norm(v_in)
-            a, d = dep["dv0_direction"]["alpha0"], dep["dv0_direction"]["delta0"]
-            assert np.allclose(u, math.cos(d) * (math.cos(a) * u_t + math.sin(a) * u_r)
-                               + math.sin(d) * np.cross(u_r, u_t), atol=1e-12)
+            # initial kick (section 5.4.1): x0's velocity = circular velocity + dv0 u
+            v_in = _without_kick(sol, dep, r, v_in)[0]
         assert np.linalg.norm(r) * sol["length_unit_km"] == pytest.approx(dep["r0_km"],
                                                                            rel=1e-12)
         assert np.dot(r, v_in) == pytest.approx(0.0, abs=1e-13)

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..shooting import smoothing
 from .multishoot import ChainNode, ChainProblem, ChainResult, MultiShooter
-from .route import RouteOptions, StageRecord
+from .route import RouteOptions, StageRecord, logged_steps
 
 
 @dataclass
@@ -392,18 +392,7 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         p_targets = [] if p_start is None else [p for p in p_list if p >= p_start]
         sh = MultiShooter(problem, opts.smoothing, ftol=opts.ftol)
 
-    def step(z, p):
-        t = time.perf_counter()
-        sh.set_p(p)
-        r = sh.solve(z)
-        return r.converged, r.z, (r, t)
-
-    def on_step(p, info):
-        r, t = info
-        ts, u = _sample(sh, r.z, opts.samples)
-        log(StageRecord("smooth", p, True, sh.m_f(r), r.residual_norm,
-                        time.perf_counter() - t, r.nfev, ts, u))
-
+    step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples), sh.m_f, log)
     z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets, opts.min_step_ratio,
                                              on_step)
 

@@ -113,6 +113,25 @@ def _residual_ok(sh: Shooter, z):
     return F, pr.ok
 
 
+def logged_steps(sh, sample, mass, log):
+    """(step, on_step) for smoothing.continue_smoothing on a shooter with set_p(p) and
+    solve(z) (a leg's Shooter or a chain's MultiShooter): every converged step is logged as a
+    "smooth" StageRecord with its throttle samples (sample(z) -> (t_s, u)) and m_f
+    (mass(result) kg)."""
+    def step(z, p):
+        t = time.perf_counter()
+        sh.set_p(p)
+        r = sh.solve(z)
+        return r.converged, r.z, (r, t)
+
+    def on_step(p, info):
+        r, t = info
+        ts, u = sample(r.z)
+        log(StageRecord("smooth", p, True, mass(r), r.residual_norm, time.perf_counter() - t,
+                        r.nfev, ts, u))
+    return step, on_step
+
+
 def _mass(shooter: Shooter, res: ShootResult) -> float:
     return float(res.propagation.y[6] * shooter.problem.m0_kg) if res.propagation else np.nan
 
@@ -169,18 +188,8 @@ def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z
         sh = Shooter(problem, opts.smoothing, ftol=opts.ftol)
 
     # smoothing continuation with step refinement
-    def step(z, p):
-        t = time.perf_counter()
-        sh.set_p(p)
-        r = sh.solve(z)
-        return r.converged, r.z, (r, t)
-
-    def on_step(p, info):
-        r, t = info
-        ts, u, _ = _sample(sh, r.z, opts.samples)
-        log(StageRecord("smooth", p, True, _mass(sh, r), r.residual_norm,
-                        time.perf_counter() - t, r.nfev, ts, u))
-
+    step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples)[:2],
+                                 lambda r: _mass(sh, r), log)
     z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets, opts.min_step_ratio,
                                              on_step)
 
