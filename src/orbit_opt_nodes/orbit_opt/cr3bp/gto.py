@@ -28,6 +28,15 @@ of a hybrid system), as for CircularToHaloProblem. dv0_kick = (dv0_km_s, alpha0,
 gives the kick instead of searching it (omega searched alone then, with that kick, if it is
 None). Not searched: the GTO true anomaly theta of the paper's chi0 (the kick is always at
 perigee, theta = 0).
+
+The kick in chi (dv0_in_chi = True, with the kick on; off by default): chi = (TOF, tau_s,
+tau_h, dv0_km_s, alpha0, delta0), the kick's bounds those of CircularToHaloProblem
+(dv0_bounds_km_s, [-pi, pi], [-pi/2, pi/2]), so the NLP moves the kick with the leg's
+costate gradient (no step-(1) kick search: omega is the no-kick step (1)'s, or the given one;
+the joint (omega, kick) energy search picks a spiral that is a worse start for the leg,
+docs/results/cr3bp-halo-notes.md). x0(chi) = the spiral's state at tau_s from the perigee
+state plus kick(chi) (spiral.end_state, cached per (kick, tau_s)); d x0 / d kick by central
+differences of that propagation, the mass row independent of the kick.
 """
 from __future__ import annotations
 
@@ -82,6 +91,19 @@ def _spiral(state0, duration, mu, T, c):
     return spiral.propagate(np.array(state0), duration, mu, T, c)
 
 
+@lru_cache(maxsize=512)
+def _kicked_x0(rp_lu, ra_lu, omega, mu, T, c, kick_vu, tau_s):
+    """[r, v, m] (7) at tau_s on the spiral from the perigee state plus kick_vu (dv0 L/TU,
+    alpha0, delta0), m(0) = 1 (the kick-in-chi mode; no dense output kept)."""
+    s0 = spiral.gto_start_state(rp_lu, ra_lu, omega, mu, *kick_vu)
+    if tau_s == 0.0:
+        return np.concatenate([s0, [1.0]])
+    return spiral.end_state(s0, tau_s, mu, T, c)
+
+
+KICK_FD_STEPS = (1e-8, 1e-6, 1e-6)      # central-difference steps: dv0 [L/TU], alpha0, delta0
+
+
 @dataclass(frozen=True)
 class GtoToHaloProblem(CurveToHaloChi):
     name: str = "gto-l1halo"
@@ -100,6 +122,7 @@ class GtoToHaloProblem(CurveToHaloChi):
     constants: SystemConstants = EARTH_MOON
     dv0_bounds_km_s: tuple = (0.0, 0.0)   # initial kick [km/s]; (0, 0) = none
     dv0_kick: tuple | None = None       # (dv0_km_s, alpha0, delta0) given; None: searched
+    dv0_in_chi: bool = False            # the kick in chi, optimised by the NLP (kick on only)
     chi_names: tuple = field(default=("tof", "tau_s", "tau_h"), init=False)
 
     def __post_init__(self):
@@ -144,6 +167,18 @@ class GtoToHaloProblem(CurveToHaloChi):
         object.__setattr__(self, "dv0_bounds_km_s", _dv0_bounds(self.dv0_bounds_km_s))
         if self.dv0_kick is not None:
             object.__setattr__(self, "dv0_kick", self._check_kick(self.dv0_kick))
+        if not isinstance(self.dv0_in_chi, (bool, np.bool_)):
+            raise ValueError(f"dv0_in_chi must be true or false, got {self.dv0_in_chi!r}")
+        object.__setattr__(self, "dv0_in_chi", bool(self.dv0_in_chi))
+        if self.dv0_in_chi:
+            if not self.kick:
+                raise ValueError("dv0_in_chi needs the kick switched on (dv0_bounds_km_s "
+                                 "upper > 0)")
+            if self.dv0_kick is not None:
+                raise ValueError("dv0_kick (a given kick) conflicts with dv0_in_chi (the kick "
+                                 "is in chi)")
+            object.__setattr__(self, "chi_names", ("tof", "tau_s", "tau_h", "dv0_km_s",
+                                                   "alpha0", "delta0"))
 
     def _check_kick(self, k):
         name = "dv0_kick"
@@ -187,7 +222,7 @@ class GtoToHaloProblem(CurveToHaloChi):
     def departure_search(self):
         """Step (1) with the kick on and dv0_kick not given: omega_search.search_departure's
         result (cached per process; omega fixed if given). None otherwise."""
-        if not self.kick or self.dv0_kick is not None:
+        if not self.kick or self.dv0_kick is not None or self.dv0_in_chi:
             return None
         b = tuple(float(v) * self.km_s_to_vu for v in self.dv0_bounds_km_s)
         return _departure(self.rp_lu, self.ra_lu, float(self.tau_max), self.constants.mu,
@@ -204,9 +239,22 @@ class GtoToHaloProblem(CurveToHaloChi):
                                 self._given_kick_vu())
 
     @property
+    def chi_kick(self) -> bool:
+        """The kick is in chi (dv0_in_chi with the kick on)."""
+        return self.kick and self.dv0_in_chi
+
+    def kick_of(self, chi) -> tuple:
+        """(dv0_km_s, alpha0, delta0) of the departure at chi (chi[3:6] in the kick-in-chi
+        mode, kick_value otherwise)."""
+        if self.chi_kick:
+            return tuple(float(v) for v in chi[3:6])
+        return self.kick_value
+
+    @property
     def kick_value(self) -> tuple:
-        """(dv0_km_s, alpha0, delta0) of the departure: given, searched, or (0, 0, 0) off."""
-        if not self.kick:
+        """(dv0_km_s, alpha0, delta0) of the departure: given, searched, or (0, 0, 0) off
+        (and in the kick-in-chi mode, where the kick is chi's: kick_of(chi))."""
+        if not self.kick or self.chi_kick:
             return (0.0, 0.0, 0.0)
         if self.dv0_kick is not None:
             return tuple(self.dv0_kick)
@@ -217,7 +265,7 @@ class GtoToHaloProblem(CurveToHaloChi):
     def omega_value(self) -> float:
         if self.omega is not None:
             return float(self.omega)
-        if self.kick:
+        if self.kick and not self.dv0_in_chi:
             if self.dv0_kick is not None:
                 return float(self._omega_given_kick()[0])
             return float(self.departure_search().omega)
@@ -229,10 +277,19 @@ class GtoToHaloProblem(CurveToHaloChi):
         return spiral.gto_perigee_state(self.rp_lu, self.ra_lu, self.omega_value,
                                         self.constants.mu)
 
+    def start_state_of(self, chi) -> np.ndarray:
+        """The spiral's start (6) at chi (start_state unless the kick is in chi)."""
+        if not self.chi_kick:
+            return self.start_state
+        dv, al, de = self.kick_of(chi)
+        return spiral.gto_start_state(self.rp_lu, self.ra_lu, self.omega_value,
+                                      self.constants.mu, dv * self.km_s_to_vu, al, de)
+
     @property
     def start_state(self) -> np.ndarray:
-        """The spiral's start (6): the GTO perigee state plus the kick (= gto_state off)."""
-        if not self.kick:
+        """The spiral's start (6): the GTO perigee state plus the kick (= gto_state off; in
+        the kick-in-chi mode the unkicked one: start_state_of(chi))."""
+        if not self.kick or self.chi_kick:
             return self.gto_state
         dv, al, de = self.kick_value
         return spiral.gto_start_state(self.rp_lu, self.ra_lu, self.omega_value,
@@ -260,6 +317,54 @@ class GtoToHaloProblem(CurveToHaloChi):
     def _departure_rate(self, t):
         return self.spiral.rate(t)      # 7 rows: the departure mass falls along the spiral
 
+    # -- the kick in chi: chi = (TOF, tau_s, tau_h, dv0_km_s, alpha0, delta0) ----------------
+    def lower(self):
+        b = super().lower()
+        if self.chi_kick:
+            b = np.r_[b, self.dv0_bounds_km_s[0], -math.pi, -math.pi / 2]
+        return b
+
+    def upper(self):
+        b = super().upper()
+        if self.chi_kick:
+            b = np.r_[b, self.dv0_bounds_km_s[1], math.pi, math.pi / 2]
+        return b
+
+    def _kick_vu(self, kick):
+        dv, al, de = kick
+        return (float(dv) * self.km_s_to_vu, float(al), float(de))
+
+    def _x0_kicked(self, kick_vu, tau_s):
+        return _kicked_x0(self.rp_lu, self.ra_lu, self.omega_value, self.constants.mu,
+                          self.T, self.c, tuple(map(float, kick_vu)), float(tau_s)).copy()
+
+    def boundary(self, chi):
+        if not self.chi_kick:
+            return super().boundary(chi)
+        tof, ts, th = (float(v) for v in chi[:3])
+        x0 = self._x0_kicked(self._kick_vu(chi[3:6]), ts)
+        return x0, self.halo2.state(th), tof
+
+    def boundary_jacobian(self, chi):
+        """(dx0/dchi (7, n), dxf/dchi (6, n), dtof/dchi (n,)); with the kick in chi, the kick
+        columns (per km/s, rad, rad) by central differences of the spiral propagation
+        (KICK_FD_STEPS), their mass row 0."""
+        if not self.chi_kick:
+            return super().boundary_jacobian(chi)
+        tof, ts, th = (float(v) for v in chi[:3])
+        k = np.array(self._kick_vu(chi[3:6]))
+        d0, df, dt = np.zeros((7, 6)), np.zeros((6, 6)), np.zeros(6)
+        d0[:, 1] = spiral.rhs(self._x0_kicked(k, ts), self.constants.mu, self.T, self.c)
+        for j, h in enumerate(KICK_FD_STEPS):
+            kp, km = k.copy(), k.copy()
+            kp[j] += h
+            km[j] -= h
+            d0[:6, 3 + j] = (self._x0_kicked(kp, ts)[:6] - self._x0_kicked(km, ts)[:6]) / (2 * h)
+        d0[:, 3] *= self.km_s_to_vu
+        df[:, 2] = self.halo2.state_rate(th)
+        dt[0] = 1.0
+        return d0, df, dt
+
     def departure_record(self, chi):
         om = self.omega_value
         d = dict(type="gto", perigee_altitude_km=float(self.perigee_altitude_km),
@@ -267,13 +372,13 @@ class GtoToHaloProblem(CurveToHaloChi):
                  omega=float(om), omega_given=self.omega is not None,
                  omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU",
                  frame="geocentric, Earth-Moon plane, prograde; synodic axes at t0",
-                 state=list(map(float, self.start_state)))
+                 state=list(map(float, self.start_state_of(chi))))
         if not self.kick:
             if self.omega is None:
                 _, e, n, _ = self.omega_search()
                 d.update(omega_energy=float(e), omega_evaluations=int(n))
             return d
-        dv, al, de = self.kick_value
+        dv, al, de = self.kick_of(chi)
         d.update(dv0_km_s=float(dv), dv0_direction=dict(
             alpha0=float(al), delta0=float(de),
             unit=list(map(float, spiral.gto_kick_direction(om, al, de))),
@@ -283,6 +388,14 @@ class GtoToHaloProblem(CurveToHaloChi):
             gto_perigee_state=list(map(float, self.gto_state)),
             kick_given=self.dv0_kick is not None, kick_point="GTO perigee (true anomaly 0)",
             propellant="none (impulse given by the launcher / a hybrid system)")
+        if self.chi_kick:
+            d.update(kick_in_chi=True)
+            if self.omega is None:
+                _, e, n, _ = self.omega_search()
+                d.update(omega_objective=f"{self.energy} energy after tau_max = "
+                                         f"{self.tau_max} TU, no kick (the kick is in chi)",
+                         omega_energy=float(e), omega_evaluations=int(n))
+            return d
         r = self.departure_search()
         if r is not None:
             d.update(omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU "
@@ -303,6 +416,12 @@ class GtoToHaloProblem(CurveToHaloChi):
     def spiral_record(self, chi):
         ts = float(chi[1])
         m0 = self.spacecraft.m0_kg
+        if self.chi_kick:
+            x0 = self.boundary(chi)[0]
+            return dict(law="tangential maximum thrust along the synodic velocity (eq. 42)",
+                        duration=ts, state0=list(map(float, self.start_state_of(chi))),
+                        m0_kg=float(m0), m_end_kg=float(x0[6] * m0),
+                        state_end=list(map(float, x0[:6])))
         return dict(law="tangential maximum thrust along the synodic velocity (eq. 42)",
                     duration=ts, state0=list(map(float, self.start_state)), m0_kg=float(m0),
                     m_end_kg=float(self.spiral.mass(ts) * m0),
@@ -326,4 +445,6 @@ class GtoToHaloProblem(CurveToHaloChi):
         d = dict(dv0_bounds_km_s=list(self.dv0_bounds_km_s))
         if self.dv0_kick is not None:
             d["dv0_kick"] = list(self.dv0_kick)
+        if self.dv0_in_chi:
+            d["dv0_in_chi"] = True
         return d

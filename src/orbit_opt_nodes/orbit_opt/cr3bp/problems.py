@@ -446,8 +446,9 @@ def _halo_from(d, where):
 def optional_definition_keys(d: dict) -> dict:
     """Definition keys left out while off, with their "off" values, for this departure type
     (so that `definition.<key>=...` overrides can switch them on)."""
-    return {"dv0_bounds_km_s": [0.0, 0.0]} \
-        if d.get("type") in ("circular_to_halo", "gto_to_halo") else {}
+    if d.get("type") == "gto_to_halo":
+        return {"dv0_bounds_km_s": [0.0, 0.0], "dv0_in_chi": False}
+    return {"dv0_bounds_km_s": [0.0, 0.0]} if d.get("type") == "circular_to_halo" else {}
 
 
 def from_definition(d: dict):
@@ -508,10 +509,12 @@ def _gto_from_definition(d):
     "perigee_altitude_km", "apogee_radius_km", "omega" (rad, null = searched), "tau_max" (TU),
     "energy" ("kepler" | "jacobi"), "dv0_kick" ([km/s, alpha0, delta0] given; absent or
     null = searched)}, "arrival", "tof_days", "tau_s_bounds", "tau_h_bounds", "segments",
-    "dv0_bounds_km_s" (the perigee kick's magnitude, km/s; absent or [0, 0] = none)}"""
+    "dv0_bounds_km_s" (the perigee kick's magnitude, km/s; absent or [0, 0] = none),
+    "dv0_in_chi" (true: the kick (dv0_km_s, alpha0, delta0) in chi, optimised by the NLP;
+    absent or false = fixed by step (1))}"""
     from .gto import GtoToHaloProblem
     keys = ("type", "name", "spacecraft", "departure", "arrival", "tof_days", "tau_s_bounds",
-            "tau_h_bounds", "segments", "dv0_bounds_km_s")
+            "tau_h_bounds", "segments", "dv0_bounds_km_s", "dv0_in_chi")
     _mapping("definition", d, keys, ("name", "spacecraft", "departure", "arrival", "tof_days"))
     sc = _spacecraft_from(d["spacecraft"])
     dep = _mapping("departure", d["departure"], _GTO_KEYS, ("type", "perigee_altitude_km"))
@@ -534,6 +537,10 @@ def _gto_from_definition(d):
                                          f"dv0_kick[{j}]", v) for j, v in enumerate(k))
     if "dv0_bounds_km_s" in d:
         kw["dv0_bounds_km_s"] = _prefixed("dv0_bounds_km_s", _dv0_bounds, d["dv0_bounds_km_s"])
+    if "dv0_in_chi" in d:
+        if not isinstance(d["dv0_in_chi"], bool):
+            raise ValueError(f"dv0_in_chi: must be true or false, got {d['dv0_in_chi']!r}")
+        kw["dv0_in_chi"] = d["dv0_in_chi"]
     arr = _halo_from(d["arrival"], "arrival")
     _prefixed("arrival.az_km", arr.orbit)
     for k in ("tof_days", "tau_s_bounds", "tau_h_bounds"):
