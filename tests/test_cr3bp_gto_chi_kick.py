@@ -104,12 +104,13 @@ def test_costate_gradient_matches_tracked_differences_at_a_zero_kick(lifted):
     assert g[4] == 0.0 and g[5] == 0.0
     # + 4.2 kg per m/s prograde (docs/results: 4.205 by differences at fixed chi)
     assert 4.0 < g[3] * m0 / 1000.0 < 4.4
+    p0 = ev.add(chi, r)
     fd = np.zeros(6)
     for j, h in ((3, 1e-7), (4, 1e-3), (5, 1e-3), (1, 1e-6)):
         cp, cm = chi.copy(), chi.copy()
         cp[j] += h
         cm[j] -= h
-        rp, rm = ev.track(cp), ev.track(cm)
+        rp, rm = ev.track(cp, p0), ev.track(cm, p0)
         assert rp.converged and rm.converged
         fd[j] = (rp.m_f - rm.m_f) / (2 * h)
     assert fd[3] == pytest.approx(g[3], rel=1e-3)
