@@ -20,18 +20,6 @@ import numpy as np
 from scipy.optimize import root
 
 
-class Counted:
-    """A residual that counts its calls (propagations of the whole leg or chain)."""
-
-    def __init__(self, residual):
-        self.residual = residual
-        self.calls = 0
-
-    def __call__(self, z):
-        self.calls += 1
-        return self.residual(z)
-
-
 def ok(info) -> bool:
     return info if isinstance(info, bool) else bool(info.ok)
 
