@@ -171,26 +171,13 @@ def _halo_curve(h: dict, mu: float, length_km: float, n: int = 241) -> np.ndarra
 
 
 def spiral_curve(rec: dict, per_tu: int = 400) -> tuple[np.ndarray, np.ndarray]:
-    """(t [TU from the spiral's start], (n, 3) km) of a record's spiral (maximum thrust
-    along the synodic velocity from spiral.state0, spiral.m0_kg over spiral.duration; the
-    equations of cr3bp/check.py, DOP853 at 1e-10), sampled per_tu points per TU."""
-    from scipy.integrate import solve_ivp
-
-    from .cr3bp.check import _gravity, _units
-    mu, L = float(rec["mu"]), float(rec["length_unit_km"])
-    T, c = _units(rec)
-    sp = rec["spiral"]
-    dur = float(sp["duration"])
-
-    def f(t, s):
-        v, m = s[3:6], s[6]
-        a = _gravity(s[:3], mu)[0] + np.array([2 * v[1], -2 * v[0], 0.0]) \
-            + (T / m) * v / np.linalg.norm(v)
-        return np.concatenate([v, a, [-T / c]])
+    """(t [TU from the spiral's start], (n, 3) km) of a record's spiral (the checker's
+    propagation, cr3bp/check.spiral_path, at 1e-10), sampled per_tu points per TU."""
+    from .cr3bp.check import spiral_path
+    dur = float(rec["spiral"]["duration"])
     tg = np.linspace(0.0, dur, max(2, int(per_tu * dur) + 1))
-    s0 = np.array(list(sp["state0"]) + [sp["m0_kg"]], float)
-    out = solve_ivp(f, (0.0, dur), s0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=tg)
-    return tg, out.y[:3].T * L
+    out = spiral_path(rec, t_eval=tg, rtol=1e-10, atol=1e-12)
+    return tg, out.y[:3].T * float(rec["length_unit_km"])
 
 
 def cr3bp_scene(rec: dict) -> dict:

@@ -114,9 +114,10 @@ def propagate_legs(rec, max_step_tu: float = 5e-3):
     return y, sws, gap
 
 
-def spiral_end(rec):
-    """[r, v, m kg] at the end of the record's spiral: maximum thrust along the synodic
-    velocity (eq. 42) from spiral.state0 with spiral.m0_kg over spiral.duration."""
+def spiral_path(rec, t_eval=None, rtol: float = 1e-13, atol: float = 1e-14):
+    """solve_ivp's solution of the record's spiral: maximum thrust along the synodic
+    velocity (eq. 42) from spiral.state0 with spiral.m0_kg over spiral.duration, states
+    [r, v, m kg] (at t_eval if given)."""
     mu = rec["mu"]
     T, c = _units(rec)
     sp = rec["spiral"]
@@ -127,9 +128,13 @@ def spiral_end(rec):
         a = g + np.array([2 * v[1], -2 * v[0], 0.0]) + (T / m) * v / math.sqrt(v @ v)
         return np.concatenate([v, a, [-T / c]])
     s0 = np.array(list(sp["state0"]) + [sp["m0_kg"]], float)
-    out = solve_ivp(f, (0.0, float(sp["duration"])), s0, method="DOP853", rtol=1e-13,
-                    atol=1e-14)
-    return out.y[:, -1]
+    return solve_ivp(f, (0.0, float(sp["duration"])), s0, method="DOP853", rtol=rtol,
+                     atol=atol, t_eval=t_eval)
+
+
+def spiral_end(rec):
+    """[r, v, m kg] at the end of the record's spiral (spiral_path)."""
+    return spiral_path(rec).y[:, -1]
 
 
 def _ballistic(s0, tau, mu):
