@@ -392,26 +392,26 @@ class GtoToHaloProblem(CurveToHaloChi):
             d.update(kick_in_chi=True)
             if self.omega is None:
                 _, e, n, _ = self.omega_search()
-                d.update(omega_objective=f"{self.energy} energy after tau_max = "
-                                         f"{self.tau_max} TU, no kick (the kick is in chi)",
-                         omega_energy=float(e), omega_evaluations=int(n))
+                d.update(self._search_fields(", no kick (the kick is in chi)", e, n))
             return d
         r = self.departure_search()
         if r is not None:
-            d.update(omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU "
-                                     f"over (omega, dv0, alpha0, delta0)"
-                     if self.omega is None else
-                     f"{self.energy} energy after tau_max = {self.tau_max} TU over "
-                     f"(dv0, alpha0, delta0) at the given omega",
-                     omega_energy=float(r.energy), omega_evaluations=int(r.evaluations),
+            over = " over (omega, dv0, alpha0, delta0)" if self.omega is None else \
+                " over (dv0, alpha0, delta0) at the given omega"
+            d.update(self._search_fields(over, r.energy, r.evaluations),
                      omega_no_kick=float(r.omega_no_kick),
                      omega_energy_no_kick=float(r.energy_no_kick))
         elif self.omega is None:
             _, e, n, _ = self._omega_given_kick()
-            d.update(omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU "
-                                     f"over omega, with the given kick",
-                     omega_energy=float(e), omega_evaluations=int(n))
+            d.update(self._search_fields(" over omega, with the given kick", e, n))
         return d
+
+    def _search_fields(self, over: str, energy, evaluations) -> dict:
+        """Step (1)'s record fields: its objective (`over`: what it searched), the energy
+        it reached and the spirals it propagated."""
+        return dict(omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU"
+                                    f"{over}",
+                    omega_energy=float(energy), omega_evaluations=int(evaluations))
 
     def spiral_record(self, chi):
         ts = float(chi[1])
