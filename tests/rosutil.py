@@ -187,6 +187,25 @@ class Graph:
         self.start_evaluator(name)
         return name
 
+    def result_after_killing_a_job_holder(self, problem, timeout):
+        """Request `problem`, SIGKILL the evaluator holding one of its candidate jobs
+        (continuation or NLP) and return the result, asserting the run ended done."""
+        resp = self.request(problem=problem)
+        assert resp.accepted, resp.error
+        self.kill_evaluator_holding(resp.run_id, ("continuation", "nlp"))
+        st, res = self.wait_result(resp.run_id, timeout=timeout)
+        assert st.state == "done"
+        return res
+
+    def result_with_one_evaluator(self, problem, timeout):
+        """The result of `problem` with evaluator_2 stopped (started again afterwards)."""
+        self.stop("evaluator_2")
+        try:
+            resp = self.request(problem=problem)
+            return self.wait_result(resp.run_id, timeout=timeout)[1]
+        finally:
+            self.start_evaluator("evaluator_2")
+
     def close(self):
         for name in list(self.procs):
             self.stop(name)

@@ -139,24 +139,15 @@ def _readable(path):
 def test_an_evaluator_killed_during_the_candidate_jobs_gives_the_identical_result(graph, reference):
     """SIGKILL the evaluator computing a candidate's fuel start / continuation / NLP job: the
     job is computed again elsewhere and the result is the fault-free one."""
-    resp = graph.request(problem=USER)
-    assert resp.accepted, resp.error
-    graph.kill_evaluator_holding(resp.run_id, ("continuation", "nlp"))
-    st, res = graph.wait_result(resp.run_id, timeout=600)
-    assert st.state == "done"
+    res = graph.result_after_killing_a_job_holder(USER, timeout=600)
     assert list(res.parameters) == list(reference[1].parameters)
     assert res.solution_json == reference[1].solution_json
 
 
 def test_one_evaluator_gives_the_identical_result(graph, reference):
-    graph.stop("evaluator_2")
-    try:
-        resp = graph.request(problem=USER)
-        _, res = graph.wait_result(resp.run_id, timeout=600)
-        assert list(res.parameters) == list(reference[1].parameters)
-        assert res.solution_json == reference[1].solution_json
-    finally:
-        graph.start_evaluator("evaluator_2")
+    res = graph.result_with_one_evaluator(USER, timeout=600)
+    assert list(res.parameters) == list(reference[1].parameters)
+    assert res.solution_json == reference[1].solution_json
 
 
 def test_circular_case_is_requestable_and_a_tiny_budget_ends_with_its_reason(graph):

@@ -55,24 +55,15 @@ def test_earth_mars_from_the_search_space_to_a_bang_bang_optimum(graph, referenc
 def test_an_evaluator_killed_during_the_candidate_jobs_gives_the_identical_result(graph, reference):
     """SIGKILL the evaluator computing a candidate's route + NLP job (no goodbye): the job is
     computed again elsewhere and the result is the fault-free one, digit for digit."""
-    resp = graph.request(problem=PROBLEM)
-    assert resp.accepted, resp.error
-    graph.kill_evaluator_holding(resp.run_id, ("continuation", "nlp"))
-    st, res = graph.wait_result(resp.run_id, timeout=900)
-    assert st.state == "done"
+    res = graph.result_after_killing_a_job_holder(PROBLEM, timeout=900)
     assert list(res.parameters) == list(reference[1].parameters)
     assert res.solution_json == reference[1].solution_json
 
 
 def test_one_evaluator_gives_the_identical_result(graph, reference):
-    graph.stop("evaluator_2")
-    try:
-        resp = graph.request(problem=PROBLEM)
-        _, res = graph.wait_result(resp.run_id, timeout=900)
-        assert list(res.parameters) == list(reference[1].parameters)
-        assert res.solution_json == reference[1].solution_json
-    finally:
-        graph.start_evaluator("evaluator_2")
+    res = graph.result_with_one_evaluator(PROBLEM, timeout=900)
+    assert list(res.parameters) == list(reference[1].parameters)
+    assert res.solution_json == reference[1].solution_json
 
 
 def _define(graph, d):
