@@ -145,9 +145,6 @@ class Shooter:
             F = np.concatenate([F, [pr.y[13]]])
         return F, pr
 
-    def jacobian(self, z, F0) -> np.ndarray:
-        return newton.fd_jacobian(self.residual, z, F0, self.fd_step, floor=0.1)[0]
-
     def solve(self, z0, max_nfev: int = 60) -> ShootResult:
         """MINPACK hybrj from z0 (shooting/newton.hybrid: F and J apart)."""
         z0 = np.asarray(z0, float)[: self.n]
