@@ -18,6 +18,7 @@ VEL_TOL_VU = 1e-6        # ~1 mm/s
 LAMBDA_M_TOL = 1e-7
 MASS_TOL_KG = 1e-6
 SWITCH_TOL_TU = 1e-6
+SWITCH_GUARD_TU = 1e-9   # ~0.4 ms: no switch event this soon after a switch (see propagate)
 NODE_TOL = 1e-8          # relative gap between consecutive shooting segments
 SPIRAL_TOL_LU = 1e-7     # re-propagated spiral end vs the leg's start (~60 revolutions)
 
@@ -69,15 +70,21 @@ def propagate(rec, max_step_tu: float = 5e-3, t_grid=None, leg_index: int = 0):
     u = 1.0 if _rho(y, c) < 0 else 0.0
     switches, grid = [], []
     tg = None if t_grid is None else np.asarray(t_grid, float)
+    guard = 0.0
     while t < t1:
         def ev(tt, yy, *a):
             return _rho(yy, c)
         ev.terminal = True
         ev.direction = 1.0 if u == 1.0 else -1.0
         dense = tg is not None
-        out = solve_ivp(_rhs, (t, t1), y, method="DOP853", rtol=1e-12, atol=1e-13,
-                        max_step=max_step_tu, events=ev, args=(mu, T, c, u),
-                        dense_output=dense)
+        # just after a switch rho is zero to round-off: where the arc grazes rho = 0 (an arc
+        # being born, rho' ~ 0) that noise reads as the next crossing and would switch back
+        # at once, losing the arc; so the first SWITCH_GUARD_TU after a switch has no events
+        t_stop = min(t1, t + guard) if guard > 0.0 else t1
+        out = solve_ivp(_rhs, (t, t_stop), y, method="DOP853", rtol=1e-12, atol=1e-13,
+                        max_step=max_step_tu, events=None if guard > 0.0 else ev,
+                        args=(mu, T, c, u), dense_output=dense)
+        guard = 0.0
         t_end = float(out.t_events[0][0]) if out.status == 1 and len(out.t_events[0]) \
             else float(out.t[-1])
         if dense:
@@ -87,6 +94,7 @@ def propagate(rec, max_step_tu: float = 5e-3, t_grid=None, leg_index: int = 0):
             t, y = t_end, out.y_events[0][0]
             switches.append(t)
             u = 1.0 - u
+            guard = SWITCH_GUARD_TU
             if len(switches) > 500:
                 break
             continue

@@ -20,12 +20,17 @@ from .base import JobResult
 
 WARM = 6                      # energy costates lambda_r, lambda_v (internal units)
 WARM_ROWS = 2                 # warm starts per row (multistep.ROUTES["cr3bp"].warm_rows)
-ENERGY_OUT = 3 + WARM         # [energy m_f kg, converged 0/1, z_energy (6), utilisation]
+# [energy m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1]
+ENERGY_OUT = 4 + WARM
 P_NLP_START = 1.0
+# Newton tries of the flyability test (route_job keeps RouteOptions' 4): on L1 -> L2 seeds 1
+# and 2, 1 try flagged the same 16 of 81 converged rows flyable as 4 did, in 40 % of the time
+# (the test took 36 % of the global stage with 4), measured 2026-12-15
+FLY_TRIES = 1
 ENERGY_NFEV = 40              # hybr evaluations (each with its 6-column Jacobian) per start
-# Utilisation above which an energy row is penalised: on L1 -> L2 the fuel start at p = 1
-# converged at the paper-like points (utilisation 0.19-0.24, energy m_f ~996 kg) and at none
-# of 4 DE candidates with utilisation 0.83-1.17 (the ~970 kg branch), measured 2026-12-15.
+# Utilisation at or below which a row stops trying further energy starts: on L1 -> L2 the
+# fuel start at p = 1 converged at the paper-like points (utilisation 0.19-0.24, energy m_f
+# ~996 kg) and at none of 4 DE candidates with utilisation 0.83-1.17 (the ~970 kg branch).
 UTIL_MAX = 0.5
 
 
@@ -92,13 +97,14 @@ def _energy_starts(problem, tp, leg, x0, warm):
 
 def energy_rows(problem, rows):
     """[chi (internal: TOF TU, phases TU / angles rad), warm z (6 x WARM_ROWS, zeros = none)]
-    -> [energy-optimal m_f kg,
-    converged 0/1, z_energy (6), utilisation] per row: Newton (hybr) from the warm starts,
-    the tangential starts and `search.energy_starts` ACT samples (Table 10's box).
+    -> [energy-optimal m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1] per
+    row: Newton (hybr) from the warm starts, the tangential starts and
+    `search.energy_starts` ACT samples (Table 10's box).
     utilisation = propellant of the energy solution / (T_max / c x TOF), the propellant the
-    engine can burn at full thrust in the TOF: the energy law's thrust is unbounded, and a
-    utilisation above 1 (e.g. 3.3 at TOF 5 d on L1 -> L2) marks a chi where the bounded
-    engine almost surely cannot fly the transfer; see UTIL_MAX."""
+    engine can burn at full thrust in the TOF (the energy law's thrust is unbounded).
+    flyable: the route job's first step, the fuel start at p = 1 (bounded thrust) from
+    z_energy, converges; the energy law alone cannot tell (rows of utilisation 0.5-2.4 were
+    flyable on L1 -> L2, others of 0.8-1.2 were not)."""
     from ..cr3bp.leg import RouteOptions
     tp, leg = _SOLVERS.get(problem)
     s = problem.search
@@ -130,21 +136,40 @@ def energy_rows(problem, rows):
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             continue
         if best is not None:
+            util = (m_dep - best[0]) / full
             out[i, 0] = best[0] * tp.spacecraft.m0_kg
             out[i, 1] = 1.0
             out[i, 2:2 + WARM] = best[1][:WARM]     # lambda(t0) (multiple shooting: lifted)
-            out[i, 2 + WARM] = (m_dep - best[0]) / full
+            out[i, 2 + WARM] = util
+            out[i, 3 + WARM] = _flyable(leg, x0, xf, tof, best[1][:WARM])
     return out
 
 
+def _flyable(leg, x0, xf, tof, z_energy) -> float:
+    """1.0 if the fuel start at p = 1 (bounded thrust) converges from z_energy as route_job
+    tries it (same costates and starts, but Newton from the best-ranked start only: a row
+    flagged flyable is one route_job's fuel start will solve)."""
+    from ..cr3bp.leg import RouteOptions
+    try:
+        return float(leg.fuel_from_energy(x0, xf, tof, z_energy,
+                                          RouteOptions(newton_tries=FLY_TRIES)) is not None)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return 0.0
+
+
 def row_costs(problem, out):
-    """DE cost of energy rows: -energy m_f [kg], plus m0 per unit of utilisation above
-    UTIL_MAX (larger than any m_f difference: a low-utilisation row always ranks first), 1.0
-    for a row without a converged energy solution."""
+    """DE cost of energy rows: -energy m_f [kg] for a flyable row (its fuel start at p = 1
+    converged); -energy m_f / m0, in (-1, 0), for a converged but unflyable one, so every
+    flyable row ranks first; 1.0 for a row without a converged energy solution.
+
+    Before 2026-12-15 a utilisation penalty stood in for the flyability test; it also rewarded
+    a long TOF (utilisation falls as TOF grows on the same branch), so on L1 -> L2 with seeds 3
+    and 7 the population drifted to TOF 28-30 d on the ~970 kg branch where no fuel start
+    converged, and the run ended not_converged. With the test, seeds 1-10 all had 2-11
+    flyable rows and all converged (docs/results/cr3bp-halo-notes.md, "Flyable rows")."""
     m0 = problem.transfer.spacecraft.m0_kg
-    util = np.nan_to_num(out[:, 2 + WARM], nan=np.inf)
-    cost = -out[:, 0] + m0 * np.maximum(0.0, util - UTIL_MAX)
-    return np.where(out[:, 1] > 0.5, np.minimum(cost, 0.0), 1.0)
+    fly = out[:, 3 + WARM] > 0.5
+    return np.where(out[:, 1] > 0.5, np.where(fly, -out[:, 0], -out[:, 0] / m0), 1.0)
 
 
 def samples(tp, leg, chi, res, n: int = 401) -> dict:
