@@ -20,8 +20,8 @@ from .base import JobResult
 
 WARM = 6                      # energy costates lambda_r, lambda_v (internal units)
 WARM_ROWS = 2                 # warm starts per row (multistep.ROUTES["cr3bp"].warm_rows)
-# [energy m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1]
-ENERGY_OUT = 4 + WARM
+# [energy m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1, m_f at p = 1 kg]
+ENERGY_OUT = 5 + WARM
 P_NLP_START = 1.0
 # Newton tries of the flyability test (route_job keeps RouteOptions' 4): on L1 -> L2 seeds 1
 # and 2, 1 try flagged the same 16 of 81 converged rows flyable as 4 did, in 40 % of the time
@@ -97,8 +97,8 @@ def _energy_starts(problem, tp, leg, x0, warm):
 
 def energy_rows(problem, rows):
     """[chi (internal: TOF TU, phases TU / angles rad), warm z (6 x WARM_ROWS, zeros = none)]
-    -> [energy-optimal m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1] per
-    row: Newton (hybr) from the warm starts, the tangential starts and
+    -> [energy-optimal m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1,
+    m_f of the fuel solution at p = 1 kg (NaN if not flyable)] per row: Newton (hybr) from the warm starts, the tangential starts and
     `search.energy_starts` ACT samples (Table 10's box).
     utilisation = propellant of the energy solution / (T_max / c x TOF), the propellant the
     engine can burn at full thrust in the TOF (the energy law's thrust is unbounded).
@@ -141,26 +141,35 @@ def energy_rows(problem, rows):
             out[i, 1] = 1.0
             out[i, 2:2 + WARM] = best[1][:WARM]     # lambda(t0) (multiple shooting: lifted)
             out[i, 2 + WARM] = util
-            out[i, 3 + WARM] = _flyable(leg, x0, xf, tof, best[1][:WARM])
+            fly, m1 = _flyable(leg, x0, xf, tof, best[1][:WARM])
+            out[i, 3 + WARM] = fly
+            out[i, 4 + WARM] = m1 * tp.spacecraft.m0_kg
     return out
 
 
-def _flyable(leg, x0, xf, tof, z_energy) -> float:
-    """1.0 if the fuel start at p = 1 (bounded thrust) converges from z_energy as route_job
-    tries it (same costates and starts, but Newton from the best-ranked start only: a row
-    flagged flyable is one route_job's fuel start will solve)."""
+def _flyable(leg, x0, xf, tof, z_energy) -> tuple[float, float]:
+    """(1.0, m_f at p = 1 [m0]) if the fuel start at p = 1 (bounded thrust) converges from
+    z_energy as route_job tries it (same costates and starts, but Newton from the
+    best-ranked start only: a row flagged flyable is one route_job's fuel start will solve),
+    else (0.0, NaN)."""
     from ..cr3bp.leg import RouteOptions
     try:
-        return float(leg.fuel_from_energy(x0, xf, tof, z_energy,
-                                          RouteOptions(newton_tries=FLY_TRIES)) is not None)
+        z1 = leg.fuel_from_energy(x0, xf, tof, z_energy, RouteOptions(newton_tries=FLY_TRIES))
+        if z1 is None:
+            return 0.0, math.nan
+        r = leg.result(x0, xf, tof, z1, "fuel_exp", 1.0)
+        return (1.0, r.m_f) if r.converged and math.isfinite(r.m_f) else (0.0, math.nan)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-        return 0.0
+        return 0.0, math.nan
 
 
 def row_costs(problem, out):
-    """DE cost of energy rows: -energy m_f [kg] for a flyable row (its fuel start at p = 1
-    converged); -energy m_f / m0, in (-1, 0), for a converged but unflyable one, so every
-    flyable row ranks first; 1.0 for a row without a converged energy solution.
+    """DE cost of energy rows: -m_f of the fuel solution at p = 1 [kg] for a flyable row (its
+    fuel start at p = 1 converged); -energy m_f / m0, in (-1, 0), for a converged but
+    unflyable one, so every flyable row ranks first; 1.0 for a row without a converged energy
+    solution. Over 57 flyable L1 -> L2 rows the p = 1 m_f ranks like the bang-bang m_f at the
+    same chi with Spearman 0.966, the energy m_f with 0.784 (rows of the ~970 kg energy
+    branch fly at 984-990 kg).
 
     Before 2026-12-15 a utilisation penalty stood in for the flyability test; it also rewarded
     a long TOF (utilisation falls as TOF grows on the same branch), so on L1 -> L2 with seeds 3
@@ -168,8 +177,8 @@ def row_costs(problem, out):
     converged, and the run ended not_converged. With the test, seeds 1-10 all had 2-11
     flyable rows and all converged (docs/results/cr3bp-halo-notes.md, "Flyable rows")."""
     m0 = problem.transfer.spacecraft.m0_kg
-    fly = out[:, 3 + WARM] > 0.5
-    return np.where(out[:, 1] > 0.5, np.where(fly, -out[:, 0], -out[:, 0] / m0), 1.0)
+    fly = (out[:, 3 + WARM] > 0.5) & np.isfinite(out[:, 4 + WARM])
+    return np.where(out[:, 1] > 0.5, np.where(fly, -out[:, 4 + WARM], -out[:, 0] / m0), 1.0)
 
 
 def samples(tp, leg, chi, res, n: int = 401) -> dict:
