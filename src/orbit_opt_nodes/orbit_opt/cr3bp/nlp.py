@@ -52,7 +52,24 @@ class ChiEvaluator:
         self.law, self.p = law, float(p)
         self.archive: list[Point] = []
         self.lo, self.hi = problem.lower(), problem.upper()
+        # phases spanning a whole period (problem.periods(); NaN: none): the NLP's bounds
+        # extend one period each way there, the scaling stays the box's
+        per = problem.periods() if hasattr(problem, "periods") else np.full(len(self.lo), np.nan)
+        self.period = np.asarray(per, float)
+        self.periodic = np.isfinite(self.period)
         self.nsolves = 0
+
+    def nlp_bounds(self) -> list:
+        lo = np.where(self.periodic, self.lo - np.nan_to_num(self.period), self.lo)
+        hi = np.where(self.periodic, self.hi + np.nan_to_num(self.period), self.hi)
+        return list(zip(lo, hi))
+
+    def wrap(self, chi) -> np.ndarray:
+        """chi with every periodic phase taken back into [lo, lo + period)."""
+        chi = np.array(chi, float)
+        k = self.periodic
+        chi[k] = self.lo[k] + np.mod(chi[k] - self.lo[k], self.period[k])
+        return chi
 
     def _scaled(self, chi):
         return (np.asarray(chi, float) - self.lo) / (self.hi - self.lo)
@@ -195,7 +212,7 @@ def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e
             g = np.nan_to_num(g)
         return Evaluation(True, r.m_f, g, r)
 
-    o = maximise(evaluate, start.chi, list(zip(lo, hi)), hi - lo, offset=lo,
+    o = maximise(evaluate, start.chi, ev.nlp_bounds(), hi - lo, offset=lo,
                  trust_radius=max_step, maxiter=maxiter, ftol=ftol, failed_cost=1e3,
                  key_decimals=14, t_start=t0, best0=(start.chi, Evaluation(True, start.m_f,
                                                                           None, start.res)),
@@ -226,8 +243,8 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
         hist += o.history
         s_new, s_old = ev._scaled(o.chi), ev._scaled(cur.chi)
         moved = np.max(np.abs(s_new - s_old))
-        on_edge = np.any((np.abs(np.abs(s_new - s_old) - radius) < 1e-6)
-                         & (s_new > 1e-9) & (s_new < 1 - 1e-9))
+        inside = ev.periodic | ((s_new > 1e-9) & (s_new < 1 - 1e-9))   # a phase has no edge
+        on_edge = np.any((np.abs(np.abs(s_new - s_old) - radius) < 1e-6) & inside)
         gain = o.res.m_f - cur.m_f
         cur = Point(np.array(o.chi), o.res)
         failed = (o.nfev - len(o.history)) / max(o.nfev, 1)

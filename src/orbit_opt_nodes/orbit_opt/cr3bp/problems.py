@@ -107,6 +107,18 @@ class ToHalo:
     def kick(self) -> bool:
         return getattr(self, "dv0_bounds_km_s", (0.0, 0.0))[1] > 0.0
 
+    def periods(self) -> np.ndarray:
+        """Per chi component, the period of a phase (a time on a halo orbit [TU], an angle of
+        the departure orbit [rad]) whose bounds span a whole period, else NaN: chi and
+        chi + period are the same transfer, so the NLP may cross such a bound (nlp.py)."""
+        per = np.asarray(self._phase_periods(), float)
+        span = self.upper() - self.lower()
+        full = np.isfinite(per) & (span >= per * (1.0 - 1e-12))
+        return np.where(full, per, np.nan)
+
+    def _phase_periods(self) -> list:
+        return [math.nan] * len(self.chi_names)
+
 
 class CurveToHaloChi(ToHalo):
     """chi = (TOF [TU], tau on the departure curve [TU], tau_h on the arrival halo [TU]), for
@@ -120,6 +132,12 @@ class CurveToHaloChi(ToHalo):
 
     def _departure_rate(self, t):
         return self._departure_curve().state_rate(t)
+
+    def _phase_periods(self):
+        # a halo departure is periodic in tau (HaloOrbit.state takes tau mod T_h); a spiral
+        # is not
+        dep = getattr(self._departure_curve(), "T_h", math.nan)
+        return [math.nan, dep, self.halo2.T_h] + [math.nan] * (len(self.chi_names) - 3)
 
     def lower(self):
         dep, arr = (getattr(self, n) for n in self._chi_bounds)
@@ -342,6 +360,11 @@ class CircularToHaloProblem(ToHalo):
             b += [self.dv0_bounds_km_s[k], (-math.pi, math.pi)[k],
                   (-math.pi / 2, math.pi / 2)[k]]
         return np.array(b)
+
+    def _phase_periods(self):
+        # (TOF, Omega, i, theta, tau_h [, dv0, alpha0, delta0])
+        return [math.nan, 2 * math.pi, math.nan, 2 * math.pi, self.halo2.T_h] + \
+            [math.nan] * (len(self.chi_names) - 5)
 
     def lower(self):
         return self._bounds_at(0)

@@ -174,6 +174,7 @@ def solve_transfer(problem, opts: PipelineOptions = PipelineOptions(), log=None,
     ob = optimise_tr(ev_b, bb, radius=opts.bb_radius, rounds=opts.bb_rounds,
                      maxiter=opts.nlp_iter_bb)
     final = Point(ob.chi, ob.res) if ob.res.m_f >= bb.m_f else bb
+    final = Point(ev_b.wrap(final.chi), final.res)      # a phase back inside its box
     grad = ev_b.costate_gradient(final.chi, final.res)
     stages.append(("nlp-bb", time.perf_counter() - t,
                    dict(m_f_kg=final.m_f * problem.spacecraft.m0_kg, nfev=ob.nfev)))

@@ -252,6 +252,8 @@ def route_job(problem, params, on_progress) -> JobResult:
     else:
         final, msg, nfev = start, "no NLP (search.nlp_rounds = 0)", 0
     nlp_s = time.perf_counter() - t
+    # a phase the NLP took across its bound is stored back inside it (same transfer)
+    final = Point(ev.wrap(final.chi), final.res)
     grad = ev.costate_gradient(final.chi, final.res)
     span = tp.upper() - tp.lower()
     rec = store.build_record(tp, final.chi, final.res, extra={
