@@ -252,6 +252,11 @@ class LegSolver:
 
     def fuel_from_energy(self, x0, xf, tof, z_energy, opts: RouteOptions):
         """Converged fuel_exp solution at p = 1 from an energy solution, or None."""
+        r = self.fuel_start(x0, xf, tof, z_energy, opts)
+        return None if r is None else r.z
+
+    def fuel_start(self, x0, xf, tof, z_energy, opts: RouteOptions):
+        """fuel_from_energy's converged Newton solve (z, |F|, propagation at z), or None."""
         def norm(z):
             F, pr = self.residual(x0, xf, tof, z, "fuel_exp", 1.0)
             return smoothing.ranked_norm(F, pr.ok)
@@ -259,10 +264,9 @@ class LegSolver:
         starts = smoothing.fuel_starts(
             lambda k, lm0: self.fuel_guess(x0, tof, z_energy, k, lm0), norm,
             opts.lambda_m0_values, opts.scale_factors, self.c, self.T)
-        r = smoothing.first_converged(
+        return smoothing.first_converged(
             starts, lambda z0: _Solved(*self.newton(x0, xf, tof, z0, "fuel_exp", 1.0)),
             opts.newton_tries)
-        return None if r is None else r.z
 
     def continuation(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
         """Smoothing continuation p0 -> p_max (p0 2^k, shooting/smoothing); returns

@@ -54,8 +54,7 @@ class ChiEvaluator:
         self.lo, self.hi = problem.lower(), problem.upper()
         # phases spanning a whole period (problem.periods(); NaN: none): the NLP's bounds
         # extend one period each way there, the scaling stays the box's
-        per = problem.periods() if hasattr(problem, "periods") else np.full(len(self.lo), np.nan)
-        self.period = np.asarray(per, float)
+        self.period = np.asarray(problem.periods(), float)
         self.periodic = np.isfinite(self.period)
         self.nsolves = 0
 
@@ -231,7 +230,9 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
     extremal families are strongly nonlinear in chi: a 1 % step leaves a predictor
     residual ~0.1 on L1 -> L2). halvings: see optimise. stop_failed: also stop after a
     round in which at least this fraction of the evaluations failed (the edge it ended on is
-    the family's, e.g. an arc-birth tangency, not the box's); None: off."""
+    the family's, e.g. an arc-birth tangency, not the box's); None: off. A phase of
+    ev.periodic may end up to a period beyond its box (ChiEvaluator.nlp_bounds): callers
+    store ev.wrap(chi)."""
     t0 = time.perf_counter()
     cur = start
     total_nfev, total_nit, hist = 0, 0, []

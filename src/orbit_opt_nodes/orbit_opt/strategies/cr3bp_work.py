@@ -98,8 +98,9 @@ def _energy_starts(problem, tp, leg, x0, warm):
 def energy_rows(problem, rows):
     """[chi (internal: TOF TU, phases TU / angles rad), warm z (6 x WARM_ROWS, zeros = none)]
     -> [energy-optimal m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1,
-    m_f of the fuel solution at p = 1 kg (NaN if not flyable)] per row: Newton (hybr) from the warm starts, the tangential starts and
-    `search.energy_starts` ACT samples (Table 10's box).
+    m_f of the fuel solution at p = 1 kg (NaN if not flyable)] per row: Newton (hybr) from
+    the warm starts, the tangential starts and `search.energy_starts` ACT samples (Table
+    10's box).
     utilisation = propellant of the energy solution / (T_max / c x TOF), the propellant the
     engine can burn at full thrust in the TOF (the energy law's thrust is unbounded).
     flyable: the route job's first step, the fuel start at p = 1 (bounded thrust) from
@@ -154,11 +155,9 @@ def _flyable(leg, x0, xf, tof, z_energy) -> tuple[float, float]:
     else (0.0, NaN)."""
     from ..cr3bp.leg import RouteOptions
     try:
-        z1 = leg.fuel_from_energy(x0, xf, tof, z_energy, RouteOptions(newton_tries=FLY_TRIES))
-        if z1 is None:
-            return 0.0, math.nan
-        r = leg.result(x0, xf, tof, z1, "fuel_exp", 1.0)
-        return (1.0, r.m_f) if r.converged and math.isfinite(r.m_f) else (0.0, math.nan)
+        r = leg.fuel_start(x0, xf, tof, z_energy, RouteOptions(newton_tries=FLY_TRIES))
+        m1 = math.nan if r is None else float(r.propagation.y[6])   # Newton's own propagation
+        return (1.0, m1) if math.isfinite(m1) else (0.0, math.nan)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
         return 0.0, math.nan
 
