@@ -111,6 +111,33 @@ def test_continuation_from_no_solution_ends_on_the_first_failure():
     assert (z, p) == ("z0", None)
 
 
+def test_continuation_done_ends_the_walk_at_a_reached_target():
+    """done(z, p) is asked at each reached target only (not at refined midpoints), with that
+    target's z; True ends the walk there, so later targets are never stepped to."""
+    tried, asked = [], []
+
+    def step(z, p):         # the first try of 16 fails, so the walk refines once below it
+        tried.append(p)
+        if p == 16.0 and tried.count(16.0) == 1:
+            return False, z, p
+        return True, z + 1, p
+
+    def done(z, p):
+        asked.append((z, p))
+        return p >= 32.0
+
+    z, p = smoothing.continue_smoothing(step, 0, 2.0, [4.0, 8.0, 16.0, 32.0, 64.0], 1.05,
+                                        done=done)
+    assert p == 32.0 and max(tried) == 32.0
+    assert any(8.0 < q < 16.0 for q in tried)          # the refined midpoint was stepped to
+    assert [q for _, q in asked] == [4.0, 8.0, 16.0, 32.0]
+    assert asked[-1][0] == z == 5
+    # without done the same walk goes on to the last target
+    tried.clear()
+    z2, p2 = smoothing.continue_smoothing(step, 0, 2.0, [4.0, 8.0, 16.0, 32.0, 64.0], 1.05)
+    assert p2 == 64.0 and z2 > z
+
+
 def test_every_dynamics_uses_the_shared_loop(monkeypatch):
     """The two-body leg route and the CR3BP leg both walk p through continue_smoothing (a
     spy counts the calls): one continuation loop, several dynamics."""

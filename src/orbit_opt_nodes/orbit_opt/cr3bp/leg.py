@@ -18,7 +18,8 @@ Route (section 5.4.3, steps 2-4):
 2. fuel start: k [lambda_r, lambda_v]_energy with lambda_m0 from a few values
    (shooting/smoothing.fuel_starts), ranked by residual at p = 1, Newton on the best;
 3. smoothing continuation, eq. (30) exponential law, from p = 1, doubling, with refinement
-   of a failed step; 4. bang-bang (eq. 12) from the highest p that converged.
+   of a failed step; 4. bang-bang (eq. 12) from the first p = 2^k >= 8 from which it
+   converges (`to_bang_bang`), else from the highest p that converged.
 """
 from __future__ import annotations
 
@@ -74,6 +75,12 @@ class RouteOptions:
     newton_tries: int = 4
     p_max: float = 1024.0
     min_step_ratio: float = 1.05
+    # lowest p of the walk from which LegSolver.to_bang_bang tries the bang-bang problem
+    # (then at every target p = 2^k; inf: only from the end of the walk)
+    bang_bang_from: float = 8.0
+    regrow: float | None = 2.0         # step control after a refinement (continue_smoothing)
+    hybr_below: float = 1.1            # hybr after a failed damped Newton only on shorter steps
+    max_jump: float = 20.0             # continuation: refuse a step whose d m_f / d ln p jumps
     ftol: float = 1e-10
     seed: int = 1
 
@@ -268,24 +275,77 @@ class LegSolver:
             starts, lambda z0: _Solved(*self.newton(x0, xf, tof, z0, "fuel_exp", 1.0)),
             opts.newton_tries)
 
-    def continuation(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
+    def continuation(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None, done=None):
         """Smoothing continuation p0 -> p_max (p0 2^k, shooting/smoothing); returns
-        (z, p_reached). Each step: damped Newton from the last solution, MINPACK hybrj if
-        that fails."""
+        (z, p_reached). done(z, p): see smoothing.continue_smoothing.
+
+        Each step is damped Newton from the last solution; MINPACK hybrj follows a failed one
+        only on a step shorter than opts.hybr_below (otherwise the step is refined first: a
+        failed hybr costs about four damped Newton solves). A converged step whose |d m_f /
+        d ln p| exceeds opts.max_jump times the previous step's is refused as a jump to
+        another extremal (refined like a failed step): one L1 -> L2 candidate's family jumps
+        from 997.03 to 993.79 kg between p = 27.5 and 30.8 with longer steps."""
+        hist = []                    # (ln p, m_f) of the accepted steps
+
+        def jumped(p, m):
+            if len(hist) < 2:
+                return False
+            (l0, m0), (l1, m1) = hist[-2], hist[-1]
+            rate, last = abs(m - m1) / (math.log(p) - l1), abs(m1 - m0) / (l1 - l0)
+            return rate > opts.max_jump * last + 1e-7
+
         def step(z, p):
             t = time.perf_counter()
             z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p, method="newton")
-            if not ok:
+            if not ok and (not hist or p / math.exp(hist[-1][0]) < opts.hybr_below):
                 z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p)
+            if ok and jumped(p, float(pr.y[6])):
+                ok = False
             return ok, z1, (pr, t)
 
         def on_step(p, info):
+            pr, t = info
+            hist.append((math.log(p), float(pr.y[6])))
             if stages is not None:
-                pr, t = info
                 stages.append(("smooth", p, True, float(pr.y[6]), time.perf_counter() - t))
 
+        if p0 is not None:
+            hist.append((math.log(p0), float(self.propagate(x0, z, tof, "fuel_exp", p0).y[6])))
         return smoothing.continue_smoothing(step, z, p0, smoothing.doubling(p0, opts.p_max),
-                                            opts.min_step_ratio, on_step)
+                                            opts.min_step_ratio, on_step, done, opts.regrow)
+
+    def to_bang_bang(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
+        """Continuation from (z, p0) to the exact bang-bang solution: (bang-bang LegResult,
+        the smoothed z it was solved from, that z's p).
+
+        At every target p >= opts.bang_bang_from the bang-bang Newton is tried from the
+        smoothed solution, and the first that converges ends the walk. That Newton costs
+        about one continuation step (0.01-0.2 s on L1 -> L2), while the walk to p_max can
+        cost many failed steps: one L1 -> L2 candidate needed 15 s to reach p = 431, and the
+        bang-bang root it gives there is the one p = 91 already gives. When no target
+        converges, bang-bang is solved from the walk's end (converged False if that fails
+        too). stages gets ("bang_bang_try", p, False, nan, s) per failed try and
+        ("bang_bang", inf, converged, m_f, s) at the end."""
+        tried = {}
+
+        def attempt(zp):
+            t = time.perf_counter()
+            return self.bang_bang(x0, xf, tof, zp), time.perf_counter() - t
+
+        def done(zp, p):
+            if p < opts.bang_bang_from:
+                return False
+            tried[p] = attempt(zp)
+            if not tried[p][0].converged and stages is not None:
+                stages.append(("bang_bang_try", p, False, float("nan"), tried[p][1]))
+            return tried[p][0].converged
+
+        z, p = self.continuation(x0, xf, tof, z, p0, opts, stages, done=done)
+        bb, wall = tried[p] if p in tried else attempt(z)
+        if stages is not None:
+            stages.append(("bang_bang", math.inf, bb.converged,
+                           bb.m_f if bb.converged else float("nan"), wall))
+        return bb, z, p
 
     def bang_bang(self, x0, xf, tof, z0, max_nfev=60) -> LegResult:
         z, nF, ok, pr = self.newton(x0, xf, tof, z0, "bang_bang", max_nfev=max_nfev)
@@ -311,10 +371,7 @@ class LegSolver:
             stages.append(("start", 1.0, z1 is not None, float("nan"), time.perf_counter() - t))
             if z1 is None:
                 continue
-            z, p = self.continuation(x0, xf, tof, z1, 1.0, opts, stages)
-            t = time.perf_counter()
-            bb = self.bang_bang(x0, xf, tof, z)
-            stages.append(("bang_bang", None, bb.converged, bb.m_f, time.perf_counter() - t))
+            bb, z, p = self.to_bang_bang(x0, xf, tof, z1, 1.0, opts, stages)
             if bb.converged:
                 bb.stages = stages
                 return bb

@@ -155,8 +155,7 @@ def solve_transfer(problem, opts: PipelineOptions = PipelineOptions(), log=None,
     bbs = []
     for m_s, chi, zs in results:
         x0, xf, tof = problem.boundary(chi)
-        z, p = leg.continuation(x0, xf, tof, zs, opts.p_nlp, opts.route)
-        r = leg.bang_bang(x0, xf, tof, z)
+        r, z, p = leg.to_bang_bang(x0, xf, tof, zs, opts.p_nlp, opts.route)
         if r.converged:
             bbs.append(Point(np.array(chi), r))
     bbs.sort(key=lambda q: -q.m_f)

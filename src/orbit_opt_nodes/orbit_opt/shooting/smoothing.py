@@ -12,7 +12,8 @@ shared by every shooter (two-body leg, two-body chain, CR3BP leg).
 - `continue_smoothing`: walk p through a schedule, each step warm-started from the last
   converged one; a failed step is retried at the geometric midpoint sqrt(p_done p_try) down
   to a ratio floor, and the walk ends at the highest p that converged (the bang-bang solve
-  starts there).
+  starts there), or earlier at a target where the caller's `done` says so (e.g. the
+  bang-bang problem already converges from it).
 """
 from __future__ import annotations
 
@@ -54,23 +55,35 @@ def doubling(p0: float, p_max: float) -> list:
     return out
 
 
-def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step=None):
+def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step=None,
+                       done=None, regrow: float | None = None):
     """(z, p_done) after walking p through `schedule` (ascending).
 
     step(z, p) -> (converged, z_new, info); on_step(p, info) after each converged step.
     p_done: the p that z solves (None: z is a start that solves none; then a failed first
-    step ends the walk, as there is nothing to refine from)."""
+    step ends the walk, as there is nothing to refine from). done(z, p) -> bool, called when
+    a target p of the schedule is reached: True ends the walk there.
+
+    regrow: None: after a refined step converges, the next try is the target again. A
+    factor g > 1: after the first refinement the walk keeps a step h in log p (the refined
+    step), multiplies it by g after each converged step and halves it after each failed one,
+    trying min(target, p_done e^h) (targets stay waypoints, and h carries over to the next
+    one), so where the family needs short steps the walk does not pay a failed try for
+    every converged one (a failed Newton costs several converged ones)."""
+    h = None
     for p_target in schedule:
-        p_try = p_target
+        p_try = p_target if h is None else min(p_target, p_done * math.exp(h))
         while True:
             converged, z_new, info = step(z, p_try)
             if converged:
                 z, p_done = z_new, p_try
                 if on_step is not None:
                     on_step(p_try, info)
+                if h is not None:
+                    h *= regrow
                 if p_try >= p_target:
                     break
-                p_try = p_target
+                p_try = p_target if h is None else min(p_target, p_done * math.exp(h))
                 continue
             if p_done is None:
                 break
@@ -78,8 +91,12 @@ def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step
             if p_mid / p_done < min_step_ratio:
                 break
             p_try = p_mid
+            if regrow is not None:
+                h = math.log(p_mid / p_done)
         if p_done is None or p_done < p_target:
             break       # stalled: the caller goes on from the highest p that converged
+        if done is not None and done(z, p_done):
+            break
     return z, p_done
 
 

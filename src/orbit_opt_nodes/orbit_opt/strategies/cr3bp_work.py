@@ -216,16 +216,13 @@ def route_job(problem, params, on_progress) -> JobResult:
     if z1 is None:
         return JobResult(chi0, None, {"bang_bang": 0.0}, "fuel start at p = 1 did not converge")
     stages = [("start", 1.0, True, math.nan, time.perf_counter() - t)]
-    z, p = leg.continuation(x0, xf, tof, z1, P_NLP_START, ro, stages)
+    # the walk stops at the first p = 2^k >= RouteOptions.bang_bang_from whose bang-bang
+    # Newton converges; its failed tries are progress entries too ("bang_bang_try")
+    bb, z, p = leg.to_bang_bang(x0, xf, tof, z1, P_NLP_START, ro, stages)
     for i, st in enumerate(stages[1:]):
         on_progress("continuation", i + 2, {"p": st[1], "m_f_kg": st[3] * m0,
                                             "converged": float(st[2]), "wall_s": st[4]},
                     note=st[0])
-    t = time.perf_counter()
-    bb = leg.bang_bang(x0, xf, tof, z)
-    on_progress("continuation", len(stages) + 1, {
-        "p": math.inf, "m_f_kg": bb.m_f * m0 if bb.converged else math.nan,
-        "converged": float(bb.converged), "wall_s": time.perf_counter() - t}, note="bang_bang")
     if not bb.converged:
         return JobResult(chi0, None, {"bang_bang": 0.0, "p_reached": p},
                          f"bang-bang from p = {p:g} did not converge")
