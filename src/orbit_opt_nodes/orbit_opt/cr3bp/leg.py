@@ -287,19 +287,12 @@ class LegSolver:
         from 997.03 to 993.79 kg between p = 27.5 and 30.8 with longer steps."""
         hist = []                    # (ln p, m_f) of the accepted steps
 
-        def jumped(p, m):
-            if len(hist) < 2:
-                return False
-            (l0, m0), (l1, m1) = hist[-2], hist[-1]
-            rate, last = abs(m - m1) / (math.log(p) - l1), abs(m1 - m0) / (l1 - l0)
-            return rate > opts.max_jump * last + 1e-7
-
         def step(z, p):
             t = time.perf_counter()
             z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p, method="newton")
             if not ok and (not hist or p / math.exp(hist[-1][0]) < opts.hybr_below):
                 z1, nF, ok, pr = self.newton(x0, xf, tof, z, "fuel_exp", p)
-            if ok and jumped(p, float(pr.y[6])):
+            if ok and smoothing.jumped(hist, math.log(p), float(pr.y[6]), opts.max_jump):
                 ok = False
             return ok, z1, (pr, t)
 

@@ -14,6 +14,7 @@ shared by every shooter (two-body leg, two-body chain, CR3BP leg).
   to a ratio floor, and the walk ends at the highest p that converged (the bang-bang solve
   starts there), or earlier at a target where the caller's `done` says so (e.g. the
   bang-bang problem already converges from it).
+- `jumped`: the rate test a walk uses to refuse a step that left its family.
 """
 from __future__ import annotations
 
@@ -98,6 +99,17 @@ def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step
         if done is not None and done(z, p_done):
             break
     return z, p_done
+
+
+def jumped(history, log_p: float, value: float, factor: float, floor: float = 1e-7) -> bool:
+    """Whether a converged step to (log_p, value) changes `value` (e.g. m_f) per unit ln p
+    by more than factor x the previous step's rate + floor: Newton has left the family for
+    another extremal. history: [(ln p, value)] of the accepted steps, oldest first; with fewer
+    than two there is no rate to compare, so never a jump."""
+    if len(history) < 2:
+        return False
+    (l0, v0), (l1, v1) = history[-2], history[-1]
+    return abs(value - v1) / (log_p - l1) > factor * abs(v1 - v0) / (l1 - l0) + floor
 
 
 def ranked_norm(F, ok: bool) -> float:

@@ -1,0 +1,120 @@
+"""The CR3BP walk from p = 1 to bang-bang, old control against new, on DE candidates.
+
+For each candidate (chi + energy costates): the fuel start at p = 1, then
+`LegSolver.to_bang_bang` twice from it:
+- "old": the control used until 2026-12-15 (bang-bang only from the walk's end, back to the
+  target after a refinement, hybr after every failed damped Newton, no jump guard);
+- "new": RouteOptions' defaults.
+Per candidate: wall time, Newton solves, the p bang-bang was solved from, and its m_f.
+
+    python bench/cr3bp_walk.py                       # the stored L1 -> L2 candidate (~25 s)
+    python bench/cr3bp_walk.py --de paper001-l1halo-l2halo:1-7 paper001-circular-l1halo:1-2 \
+        paper001-gto-l1halo:1                        # candidates of the DE stage, in-process
+
+--de runs the pipeline's DE stage in this process (strategies.base.LocalPipeline, the same
+rows and costs; jobs skipped) for each case:seeds and takes its candidates. The last line is
+one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src" / "orbit_opt_nodes"))
+
+from orbit_opt import catalogue                                  # noqa: E402
+from orbit_opt.cr3bp.leg import RouteOptions                     # noqa: E402
+from orbit_opt.strategies import cr3bp_work                      # noqa: E402
+
+OLD = replace(RouteOptions(), bang_bang_from=math.inf, regrow=None, hybr_below=math.inf,
+              max_jump=math.inf)
+NEW = RouteOptions()
+
+
+def de_candidates(name, seed):
+    from orbit_opt.strategies.base import LocalPipeline
+    from orbit_opt.strategies.multistep import MultiStepStrategy
+    problem = catalogue.builtin(name).with_overrides([f"search.seed={seed}"])
+    pipe = LocalPipeline(problem)
+    got = {}
+
+    def jobs(kind, payloads, accept=None):
+        got["payloads"] = [np.asarray(p, float) for p in payloads]
+        return [None] * len(payloads)
+    pipe.jobs = jobs
+    MultiStepStrategy(problem).run(pipe)
+    return problem, got.get("payloads", [])
+
+
+def walk(problem, payload, opts):
+    tp, leg = cr3bp_work._SOLVERS.get(problem)
+    n = cr3bp_work.n_chi(problem)
+    x0, xf, tof = tp.boundary(payload[:n])
+    z1 = leg.fuel_from_energy(x0, xf, tof, payload[n:], RouteOptions())
+    if z1 is None:
+        return None
+    calls = {"n": 0}
+    real = leg.newton
+
+    def counted(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+    leg.newton = counted
+    try:
+        t = time.perf_counter()
+        bb, _, p = leg.to_bang_bang(x0, xf, tof, z1, 1.0, opts)
+        wall = time.perf_counter() - t
+    finally:
+        del leg.newton
+    return dict(wall_s=round(wall, 3), newton=calls["n"], p=p,
+                m_f_kg=bb.m_f * tp.spacecraft.m0_kg if bb.converged else None)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--de", nargs="*", default=None, metavar="CASE:SEEDS",
+                    help="e.g. paper001-l1halo-l2halo:1-7 (seeds a-b or a,b,c)")
+    a = ap.parse_args()
+    cands = []
+    if a.de is None:
+        d = json.loads((ROOT / "tests" / "data" / "cr3bp_l1l2_jump_candidate.json").read_text())
+        cands.append(("stored candidate", catalogue.builtin(d["problem"]),
+                      np.r_[d["chi"], d["z_energy"]]))
+    else:
+        for spec in a.de:
+            name, seeds = spec.split(":")
+            lo, _, hi = seeds.partition("-")
+            for s in (range(int(lo), int(hi) + 1) if hi else map(int, seeds.split(","))):
+                problem, pls = de_candidates(name, s)
+                cands += [(f"{name} seed {s} candidate {k}", problem, pl)
+                          for k, pl in enumerate(pls)]
+    rows, same, dm, t_old, t_new = [], 0, 0.0, 0.0, 0.0
+    for label, problem, pl in cands:
+        old, new = walk(problem, pl, OLD), walk(problem, pl, NEW)
+        rows.append(dict(candidate=label, old=old, new=new))
+        print(label, "old", old, "new", new, flush=True)
+        if old is None:
+            continue
+        t_old += old["wall_s"]
+        t_new += new["wall_s"]
+        if (old["m_f_kg"] is None) == (new["m_f_kg"] is None):
+            if old["m_f_kg"] is None or abs(old["m_f_kg"] - new["m_f_kg"]) < 1e-6:
+                same += 1
+            if old["m_f_kg"] is not None:
+                dm = max(dm, abs(old["m_f_kg"] - new["m_f_kg"]))
+    started = sum(r["old"] is not None for r in rows)
+    print(json.dumps(dict(candidates=len(rows), fuel_started=started, same_outcome=same,
+                          max_abs_dm_f_kg=dm, old_wall_s=round(t_old, 2),
+                          new_wall_s=round(t_new, 2), rows=rows)))
+
+
+if __name__ == "__main__":
+    main()
