@@ -83,9 +83,10 @@ def _paper001_cr3bp() -> list[dict]:
              description="Paper 001 section 5.5.3, Tables 9-10: L1 -> L2 halo (A_z 8000 km), "
                          "1000 kg, 0.5 N, 3000 s, TOF 5-35 d (paper: m_f/m0 0.9974)"),
         # ~9.5 revolutions: the tangential starts are the only ones that converged at all in
-        # the local bench (docs/results/cr3bp-halo-notes.md)
+        # the local bench; half the DE seeds end with no flyable row (seeds 1, 2, 5, 8 of
+        # 1-8 have one), so up to 3 restarts (docs/results/cr3bp-halo-notes.md, "Restarts")
         dict(name=circ["name"], definition=circ, dynamics="cr3bp",
-             search=dict(tangential_starts=[0.3, 0.5, 0.8], energy_starts=1),
+             search=dict(tangential_starts=[0.3, 0.5, 0.8], energy_starts=1, restarts=3),
              description="Paper 001 section 5.5.1, Tables 5-6: circular r0 125 000 km -> L1 "
                          "halo (A_z 8000 km), 1500 kg, 0.33 N, 3800 s, TOF 30-50 d "
                          "(paper: ~49 d, 1481.5 kg, 13 switches)"),

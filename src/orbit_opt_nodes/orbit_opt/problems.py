@@ -497,8 +497,8 @@ CR3BP_METHODS = ("auto", "multistep")
 class CR3BPSearchSettings(SearchSettings):
     """SearchSettings for CR3BP problems, plus the route's budget: ACT starts per energy row
     (Table 10's box), tangential ACT starts (k T_max along the velocity; multi-revolution
-    geocentric departures), and the bang-bang NLP's trust box (scaled chi), re-centrings
-    and tracked-step halvings."""
+    geocentric departures), the bang-bang NLP's trust box (scaled chi), re-centrings and
+    tracked-step halvings, and the global stage's restarts."""
     population: int = 16
     generations: int = 4
     energy_starts: int = 4
@@ -507,6 +507,8 @@ class CR3BPSearchSettings(SearchSettings):
     nlp_rounds: int = 60
     nlp_iterations: int = 15
     nlp_halvings: int = 6          # tracked-step halvings before a point counts as failed
+    # DE restarts (new seed, solved rows kept as warm starts) while no final row is flyable
+    restarts: int = 0
 
 
 @dataclass
@@ -587,7 +589,8 @@ def validate_cr3bp(p: CR3BPProblem) -> None:
     _check_ints(s, "search", (("population", 5, 2000), ("generations", 0, 100000),
                               ("seed", 0, 2**31 - 1), ("candidates", 1, 100),
                               ("energy_starts", 0, 100), ("nlp_rounds", 0, 10000),
-                              ("nlp_iterations", 1, 1000), ("nlp_halvings", 0, 30)))
+                              ("nlp_iterations", 1, 1000), ("nlp_halvings", 0, 30),
+                              ("restarts", 0, 100)))
     if not 0.0 < _num(s.f, "search.f") <= 2.0:
         raise ProblemError(f"search.f: must be in (0, 2], got {s.f}")
     if not 0.0 <= _num(s.cr, "search.cr") <= 1.0:

@@ -50,6 +50,9 @@ class Route:
     warm: int = 0
     warm_rows: int = 1      # warm starts per row: from the warm_rows nearest solved rows
     costs: Callable | None = None   # (problem, outputs) -> DE costs; default -out[:, 0]
+    # costs of a final population -> whether it holds a row worth a job; when it does not,
+    # the DE starts again from another seed, up to search.restarts times (None: never)
+    ready: Callable | None = None
 
 
 def _two_body_bounds(p):
@@ -88,11 +91,21 @@ def _cr3bp_check(rec):
     return check_record(rec)
 
 
+def _cr3bp_ready(costs):
+    # a flyable row costs -m_f at p = 1 in kg (< -1); an unflyable one lies in (-1, 0)
+    return bool(np.any(np.asarray(costs) < -1.0))
+
+
+def restart_seed(seed: int, k: int) -> int:
+    """The DE seed of restart k (k = 0: the problem's own)."""
+    return int((seed + 1_000_003 * k) % 2**32)
+
+
 ROUTES = {
     "two_body_cartesian": Route("p001_energy", "p001_route", _two_body_bounds, _two_body_names,
                                 _two_body_check),
     "cr3bp": Route("cr3bp_energy", "cr3bp_route", _cr3bp_bounds, _cr3bp_names, _cr3bp_check,
-                   warm=6, warm_rows=2, costs=_cr3bp_costs),
+                   warm=6, warm_rows=2, costs=_cr3bp_costs, ready=_cr3bp_ready),
 }
 
 
@@ -114,9 +127,6 @@ class MultiStepStrategy:
         s = self.problem.search
         rt = self.route
         lo, hi = self.bounds()
-        de = DifferentialEvolution(lo, hi, population=s.population, f=s.f, cr=s.cr,
-                                   max_generations=s.generations, tolerance=-np.inf,
-                                   stagnation_window=max(1, s.generations + 1), seed=s.seed)
         gen_no = {"g": 0}
         solved = []        # (scaled chi, warm values) of converged rows, in evaluation order
         outputs = {}       # row bytes -> its outputs
@@ -154,18 +164,35 @@ class MultiStepStrategy:
                 return rt.costs(self.problem, out)
             return np.where(out[:, 1] > 0.5, -out[:, 0], FAILED_COST)
 
-        gen = None
-        for gen in de.iterate(batch):
-            gen_no["g"] = gen.index + 1
-            pipe.generation(0, gen)
-            if pipe.cancelled():
-                raise Cancelled()
+        # restarts: a DE from a new seed while the final population holds no row worth a
+        # job (route.ready); the rows solved so far stay as warm starts. Circular -> L1 halo:
+        # seeds 1, 2, 5, 8 of 1-8 had flyable rows, 3, 4, 6, 7 none (docs/results/
+        # cr3bp-halo-notes.md, "Restarts")
+        restarts = getattr(s, "restarts", 0) if rt.ready is not None else 0
+        evaluations, generations, gen, notes = 0, 0, None, []
+        for k in range(restarts + 1):
+            de = DifferentialEvolution(lo, hi, population=s.population, f=s.f, cr=s.cr,
+                                       max_generations=s.generations, tolerance=-np.inf,
+                                       stagnation_window=max(1, s.generations + 1),
+                                       seed=restart_seed(s.seed, k))
+            for gen in de.iterate(batch):
+                gen_no["g"] = generations + gen.index + 1
+                pipe.generation(k, gen)
+                if pipe.cancelled():
+                    raise Cancelled()
+            evaluations += de.evaluations
+            generations += de.generation
+            if rt.ready is None or rt.ready(gen.costs):
+                break
+            if k < restarts:
+                notes.append(f"DE restart {k + 1} (seed {restart_seed(s.seed, k + 1)}): no row "
+                             f"of the final population was worth a job")
         cands = _distinct(gen.population, gen.costs, s.candidates, hi - lo)
         if not cands:
-            return Outcome("not_converged", self.name, evaluations=de.evaluations,
-                           generations=de.generation,
+            return Outcome("not_converged", self.name, evaluations=evaluations,
+                           generations=generations,
                            note=f"no chi in the bounds has a converged energy-optimal transfer "
-                                f"({de.evaluations} rows evaluated)")
+                                f"({evaluations} rows evaluated)")
         names = rt.chi_names(self.problem)
         for k, c in enumerate(cands):
             o = outputs[np.asarray(c, float).tobytes()]
@@ -178,7 +205,7 @@ class MultiStepStrategy:
         pipe.state("refining")
         results = pipe.jobs(rt.job_kind, payloads)
         pipe.state("running")
-        notes = [f"candidate {k}: {r.note}" for k, r in enumerate(results) if r is not None]
+        notes += [f"candidate {k}: {r.note}" for k, r in enumerate(results) if r is not None]
         ok = []
         for k, r in enumerate(results):
             if r is None or r.record is None or r.values.get("bang_bang") != 1.0:
@@ -190,11 +217,11 @@ class MultiStepStrategy:
             else:
                 ok.append(r)
         if not ok:
-            return Outcome("not_converged", self.name, evaluations=de.evaluations,
-                           generations=de.generation, note="; ".join(notes) or "no route converged")
+            return Outcome("not_converged", self.name, evaluations=evaluations,
+                           generations=generations, note="; ".join(notes) or "no route converged")
         best = max(ok, key=lambda r: r.record["m_f_kg"])
         return Outcome("converged", self.name, np.asarray(best.chi), None, None,
-                       evaluations=de.evaluations, generations=de.generation,
+                       evaluations=evaluations, generations=generations,
                        note="; ".join(notes), record=best.record)
 
 
