@@ -10,6 +10,8 @@ Per candidate: wall time, Newton solves, the p bang-bang was solved from, and it
     python bench/cr3bp_walk.py                       # the stored L1 -> L2 candidate (~25 s)
     python bench/cr3bp_walk.py --de paper001-l1halo-l2halo:1-7 paper001-circular-l1halo:1-2 \
         paper001-gto-l1halo:1                        # candidates of the DE stage, in-process
+    python bench/cr3bp_walk.py --rows-only --de paper001-circular-l1halo:1-8
+                                                     # converged / flyable DE rows per seed
 
 --de runs the pipeline's DE stage in this process (strategies.base.LocalPipeline, the same
 rows and costs; jobs skipped) for each case:seeds and takes its candidates. The last line is
@@ -39,18 +41,29 @@ OLD = replace(RouteOptions(), bang_bang_from=math.inf, regrow=None, hybr_below=m
 NEW = RouteOptions()
 
 
-def de_candidates(name, seed):
+def de_candidates(name, seed, stats=None, extra=()):
+    """The jobs' payloads of the DE stage (one process); stats gets the rows' counts."""
     from orbit_opt.strategies.base import LocalPipeline
     from orbit_opt.strategies.multistep import MultiStepStrategy
-    problem = catalogue.builtin(name).with_overrides([f"search.seed={seed}"])
+    problem = catalogue.builtin(name).with_overrides([f"search.seed={seed}", *extra])
     pipe = LocalPipeline(problem)
-    got = {}
+    got, outs = {}, []
+    real = pipe.evaluate
+
+    def evaluate(kind, rows, generation=0):
+        outs.append(real(kind, rows, generation))
+        return outs[-1]
 
     def jobs(kind, payloads, accept=None):
         got["payloads"] = [np.asarray(p, float) for p in payloads]
         return [None] * len(payloads)
-    pipe.jobs = jobs
+    pipe.evaluate, pipe.jobs = evaluate, jobs
     MultiStepStrategy(problem).run(pipe)
+    if stats is not None:
+        o = np.vstack(outs)
+        w = cr3bp_work.WARM
+        stats.update(rows=len(o), converged=int(np.sum(o[:, 1] > 0.5)),
+                     flyable=int(np.sum((o[:, 1] > 0.5) & (o[:, 3 + w] > 0.5))))
     return problem, got.get("payloads", [])
 
 
@@ -82,7 +95,22 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--de", nargs="*", default=None, metavar="CASE:SEEDS",
                     help="e.g. paper001-l1halo-l2halo:1-7 (seeds a-b or a,b,c)")
+    ap.add_argument("--rows-only", action="store_true",
+                    help="with --de: only count each first DE stage's converged and flyable "
+                         "rows (no restarts, no walks)")
     a = ap.parse_args()
+    if a.rows_only:
+        counts = []
+        for spec in a.de or []:
+            name, seeds = spec.split(":")
+            lo, _, hi = seeds.partition("-")
+            for s in (range(int(lo), int(hi) + 1) if hi else map(int, seeds.split(","))):
+                st = {}
+                de_candidates(name, s, st, extra=["search.restarts=0"])
+                counts.append(dict(case=name, seed=s, **st))
+                print(counts[-1], flush=True)
+        print(json.dumps(dict(de_rows=counts)))
+        return
     cands = []
     if a.de is None:
         d = json.loads((ROOT / "tests" / "data" / "cr3bp_l1l2_jump_candidate.json").read_text())
