@@ -67,6 +67,17 @@ def de_candidates(name, seed, stats=None, extra=()):
     return problem, got.get("payloads", [])
 
 
+def case_seeds(specs):
+    """[(case, seed)] of "case:a-b" / "case:a,b,c" specs."""
+    out = []
+    for spec in specs:
+        name, seeds = spec.split(":")
+        lo, _, hi = seeds.partition("-")
+        out += [(name, s) for s in
+                (range(int(lo), int(hi) + 1) if hi else map(int, seeds.split(",")))]
+    return out
+
+
 def walk(problem, payload, opts):
     tp, leg = cr3bp_work._SOLVERS.get(problem)
     n = cr3bp_work.n_chi(problem)
@@ -101,14 +112,11 @@ def main():
     a = ap.parse_args()
     if a.rows_only:
         counts = []
-        for spec in a.de or []:
-            name, seeds = spec.split(":")
-            lo, _, hi = seeds.partition("-")
-            for s in (range(int(lo), int(hi) + 1) if hi else map(int, seeds.split(","))):
-                st = {}
-                de_candidates(name, s, st, extra=["search.restarts=0"])
-                counts.append(dict(case=name, seed=s, **st))
-                print(counts[-1], flush=True)
+        for name, s in case_seeds(a.de or []):
+            st = {}
+            de_candidates(name, s, st, extra=["search.restarts=0"])
+            counts.append(dict(case=name, seed=s, **st))
+            print(counts[-1], flush=True)
         print(json.dumps(dict(de_rows=counts)))
         return
     cands = []
@@ -117,13 +125,10 @@ def main():
         cands.append(("stored candidate", catalogue.builtin(d["problem"]),
                       np.r_[d["chi"], d["z_energy"]]))
     else:
-        for spec in a.de:
-            name, seeds = spec.split(":")
-            lo, _, hi = seeds.partition("-")
-            for s in (range(int(lo), int(hi) + 1) if hi else map(int, seeds.split(","))):
-                problem, pls = de_candidates(name, s)
-                cands += [(f"{name} seed {s} candidate {k}", problem, pl)
-                          for k, pl in enumerate(pls)]
+        for name, s in case_seeds(a.de):
+            problem, pls = de_candidates(name, s)
+            cands += [(f"{name} seed {s} candidate {k}", problem, pl)
+                      for k, pl in enumerate(pls)]
     rows, same, dm, t_old, t_new = [], 0, 0.0, 0.0, 0.0
     for label, problem, pl in cands:
         old, new = walk(problem, pl, OLD), walk(problem, pl, NEW)

@@ -318,7 +318,7 @@ class LegSolver:
         bang-bang root it gives there is the one p = 91 already gives. When no target
         converges, bang-bang is solved from the walk's end (converged False if that fails
         too). stages gets ("bang_bang_try", p, False, nan, s) per failed try and
-        ("bang_bang", inf, converged, m_f, s) at the end."""
+        ("bang_bang", None, converged, m_f, s) at the end (no p: the records' convention)."""
         tried = {}
 
         def attempt(zp):
@@ -336,7 +336,7 @@ class LegSolver:
         z, p = self.continuation(x0, xf, tof, z, p0, opts, stages, done=done)
         bb, wall = tried[p] if p in tried else attempt(z)
         if stages is not None:
-            stages.append(("bang_bang", math.inf, bb.converged,
+            stages.append(("bang_bang", None, bb.converged,
                            bb.m_f if bb.converged else float("nan"), wall))
         return bb, z, p
 

@@ -220,7 +220,8 @@ def route_job(problem, params, on_progress) -> JobResult:
     # Newton converges; its failed tries are progress entries too ("bang_bang_try")
     bb, z, p = leg.to_bang_bang(x0, xf, tof, z1, P_NLP_START, ro, stages)
     for i, st in enumerate(stages[1:]):
-        on_progress("continuation", i + 2, {"p": st[1], "m_f_kg": st[3] * m0,
+        p_st = math.inf if st[1] is None else st[1]      # the bang-bang stage has no p
+        on_progress("continuation", i + 2, {"p": p_st, "m_f_kg": st[3] * m0,
                                             "converged": float(st[2]), "wall_s": st[4]},
                     note=st[0])
     if not bb.converged:

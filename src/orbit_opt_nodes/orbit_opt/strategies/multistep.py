@@ -168,7 +168,7 @@ class MultiStepStrategy:
         # job (route.ready); the rows solved so far stay as warm starts. Circular -> L1 halo:
         # seeds 1, 2, 5, 8 of 1-8 had flyable rows, 3, 4, 6, 7 none (docs/results/
         # cr3bp-halo-notes.md, "Restarts")
-        restarts = getattr(s, "restarts", 0) if rt.ready is not None else 0
+        restarts = s.restarts if rt.ready is not None else 0
         evaluations, generations, gen, notes = 0, 0, None, []
         for k in range(restarts + 1):
             de = DifferentialEvolution(lo, hi, population=s.population, f=s.f, cr=s.cr,
