@@ -1,4 +1,5 @@
-# The README's two commands: `make demo` (main job) and `make test` (tests). Both set up first.
+# The README's two commands: `make demo` (main job) and `make test` (layer contracts, then the
+# tests). Both set up first.
 SHELL := /bin/bash
 ROOT := $(abspath .)
 ENV := source $(ROOT)/ros_ws/install/setup.bash &&
@@ -11,6 +12,7 @@ demo: setup
 	@$(ENV) DEMO_SET="$(DEMO_SET)" DEMO_PROBLEM="$(PROBLEM)" python scripts/demo.py
 
 test: setup
+	@$(ENV) PYTHONPATH=$(ROOT)/src/orbit_opt_nodes:$$PYTHONPATH lint-imports --no-cache .importlinter
 	@$(ENV) python -m pytest -q tests $(PYTEST_ARGS)
 
 bench: setup

@@ -17,17 +17,18 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-import _pool  # noqa: F401  (sys.path)
-from orbit_opt import catalogue, jit, solutions
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.dynamics.mee_indirect import PAR_THROTTLE
+from orbit_opt.equinoctial import store as equinoctial_store
+from orbit_opt import catalogue, solutions
+from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.dynamics.equinoctial import PAR_THROTTLE
 
 
 def near_optimal(problem, n, rng):
     recs = [r for r in solutions.load_all() if r["problem"] == problem.name]
     if not recs:
         return None
-    base = solutions.chi_of(recs[0])
+    base = equinoctial_store.chi_of(recs[0])
     width = np.array(problem.upper) - np.array(problem.lower)
     return np.clip(base + 1e-4 * width * rng.standard_normal((n, 8)), problem.lower, problem.upper)
 

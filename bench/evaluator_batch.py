@@ -25,17 +25,18 @@ import time
 
 import numpy as np
 
-import _pool  # noqa: F401  (sys.path)
+from orbit_opt.equinoctial import store as equinoctial_store
 from orbit_opt import catalogue, solutions
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.propagate_batch import BatchEvaluator, default_batch_size
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.equinoctial.batch_cost import BatchEvaluator
+from orbit_opt.propagation.equinoctial_batch import default_batch_size
 
 
 def near_optimal(problem, n, rng):
     recs = [r for r in solutions.load_all() if r["problem"] == problem.name]
     if not recs:
         return np.empty((0, 8))
-    base = solutions.chi_of(recs[0])
+    base = equinoctial_store.chi_of(recs[0])
     width = np.array(problem.upper) - np.array(problem.lower)
     rows = np.clip(base + 1e-4 * width * rng.standard_normal((n, 8)), problem.lower, problem.upper)
     return np.vstack([base, rows])

@@ -21,15 +21,17 @@ import sys
 
 import numpy as np
 
+from orbit_opt.equinoctial import store as equinoctial_store
 from orbit_opt import catalogue
-from orbit_opt.cost import TransferEvaluator
+from orbit_opt.equinoctial.cost import TransferEvaluator
 from orbit_opt.cr3bp.leg import LegSolver
-from orbit_opt.interplanetary import multileg, resume, solution_io
-from orbit_opt.interplanetary.catalogue import by_name
-from orbit_opt.interplanetary.check import check_record
+from orbit_opt.interplanetary import multileg, resume, store as solution_io
+from orbit_opt.interplanetary.cases import by_name
+from orbit_opt.verify.interplanetary import check_record
 from orbit_opt import solutions
-from orbit_opt.cr3bp.problems import from_definition
-from orbit_opt.problems import any_problem_from_dict, apply_overrides
+from orbit_opt.cr3bp.definition import from_definition
+from orbit_opt.registry import any_problem_from_dict
+from orbit_opt.problem import apply_overrides
 from orbit_opt.strategies import solve_local
 
 
@@ -70,7 +72,7 @@ def stored_items() -> dict:
         if dyn == "mee_indirect":
             p = catalogue.builtin(rec["problem"])
             e = TransferEvaluator(p, tol=rec["integration_tolerance"]).evaluate(
-                solutions.chi_of(rec))
+                equinoctial_store.chi_of(rec))
             d = _evaluation(e)
             out[f"stored/{f}"] = {"sha": _sha(d), "headline": f"x7f {e.x7f:.12f}"}
         elif dyn == "cr3bp":

@@ -24,11 +24,12 @@ import time
 
 import numpy as np
 
-import _pool  # noqa: F401  (sys.path)
-from orbit_opt import catalogue, mintime, solutions
-from orbit_opt.continuation import with_thrust
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.structured import StructuredShooting
+from orbit_opt.equinoctial import store as equinoctial_store
+from orbit_opt import catalogue, solutions
+from orbit_opt.equinoctial import min_time as mintime
+from orbit_opt.equinoctial.families import with_thrust
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.equinoctial.fixed_structure import StructuredShooting
 
 PAPER_T4 = (10651.0, 0.0945)
 # thrust N -> (problem for the min-time search, family t_f window s, free-time problem,
@@ -138,11 +139,11 @@ def part_families(out, thrust, p, found, save, k=0):
         if save:
             best = solutions.stored(free_name)
             if e.j_mod <= 1e-10 and e.x7f > best["x7f"] + 1e-9:
-                rec = solutions.solution_record(pg.name, chi, e, ev.residual_names, 1e-13, extra={
+                rec = equinoctial_store.solution_record(pg.name, chi, e, ev.residual_names, 1e-13, extra={
                     "source": f"bench/mintime.py: min-time extremal at {thrust:g} N "
                               "(multistart) -> fixed-time min-fuel family (structured pseudo-arclength) -> "
                               "H = 0 -> free-time structured shooting at tol 1e-13"})
-                res["saved"] = solutions.save_as_main(rec)
+                res["saved"] = equinoctial_store.save_as_main(rec)
     res["seconds"] = round(time.time() - t0, 1)
     out[f"families_{thrust:g}N"] = res
     print(f"family: {len(pts)} points, stop: {why}; t_f turning points {folds}", flush=True)

@@ -16,17 +16,17 @@ import subprocess
 import sys
 import tempfile
 
-import _pool  # noqa: F401  (sys.path)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def run(extra_env: dict, select: str | None = None) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "figures.jsonl")
         env = dict(os.environ, MULTIHOST_FIGURES=out, **extra_env)
-        cmd = [sys.executable, "-m", "pytest", "-q", os.path.join(_pool.ROOT, "tests", "test_multihost.py")]
+        cmd = [sys.executable, "-m", "pytest", "-q", os.path.join(ROOT, "tests", "test_multihost.py")]
         if select:
             cmd += ["-k", select]
-        r = subprocess.run(cmd, env=env, cwd=_pool.ROOT, capture_output=True, text=True)
+        r = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True)
         print(r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr[-2000:], file=sys.stderr)
         if r.returncode:
             raise SystemExit(f"tests failed:\n{r.stdout[-4000:]}")
@@ -36,7 +36,7 @@ def run(extra_env: dict, select: str | None = None) -> list[dict]:
 
 def main():
     figures = run({})
-    profile = os.path.join(_pool.ROOT, "config", "fastdds_lossy_links.xml")
+    profile = os.path.join(ROOT, "config", "fastdds_lossy_links.xml")
     for f in run({"MULTIHOST_FASTDDS_PROFILE": profile}, select="loss"):
         f["case"] += ", with config/fastdds_lossy_links.xml"
         figures.append(f)

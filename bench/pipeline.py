@@ -20,12 +20,12 @@ import subprocess
 import sys
 import time
 
-import _pool  # noqa: F401  (sys.path)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 from orbit_opt import catalogue
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.de import DifferentialEvolution
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.search.de import DifferentialEvolution
 
-LIBEXEC = os.path.join(_pool.ROOT, "ros_ws", "install", "orbit_opt_nodes", "lib", "orbit_opt_nodes")
+LIBEXEC = os.path.join(ROOT, "ros_ws", "install", "orbit_opt_nodes", "lib", "orbit_opt_nodes")
 
 
 def core_rate(p, generations):

@@ -16,9 +16,9 @@ import subprocess
 import tempfile
 import time
 
-import _pool  # noqa: F401  (sys.path)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-LIBEXEC = os.path.join(_pool.ROOT, "ros_ws", "install", "orbit_opt_nodes", "lib", "orbit_opt_nodes")
+LIBEXEC = os.path.join(ROOT, "ros_ws", "install", "orbit_opt_nodes", "lib", "orbit_opt_nodes")
 
 
 def rss_kb(pid):

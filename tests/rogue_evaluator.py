@@ -1,6 +1,6 @@
 """A wrong evaluator for tests: the real evaluator node, with every cost it reports halved
 (the harmful kind of lie: its rows look better than they are)."""
-from orbit_opt.strategies import work
+from orbit_opt import registry as work
 from orbit_opt_nodes import evaluator
 
 _honest = work.rows_full

@@ -6,7 +6,7 @@ import time
 import pytest
 
 from orbit_opt import catalogue
-from orbit_opt.problems import problem_from_dict
+from orbit_opt.equinoctial.problem import problem_from_dict
 from orbit_opt_msgs import srv as S
 from orbit_opt_nodes import convert
 

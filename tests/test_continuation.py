@@ -7,12 +7,14 @@ relation the shooting never imposes, so it holds only if every point is a true e
 import numpy as np
 import pytest
 
-from orbit_opt import catalogue, continuation, solutions
-from orbit_opt.refine import Refiner
+from orbit_opt.equinoctial import store as equinoctial_store
+from orbit_opt import catalogue, solutions
+from orbit_opt.equinoctial import families as continuation
+from orbit_opt.equinoctial.refine import Refiner
 
 P = catalogue.builtin("paper000-global")
 REC = solutions.stored("paper000-global", 1)   # the DE-found extremal (16 s final coast)
-CHI = solutions.chi_of(REC)
+CHI = equinoctial_store.chi_of(REC)
 
 
 @pytest.fixture(scope="module")

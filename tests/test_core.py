@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 from orbit_opt import catalogue
-from orbit_opt.archive import Archive
-from orbit_opt.cost import J_PENALTY, TransferEvaluator
-from orbit_opt.de import DifferentialEvolution
-from orbit_opt.problems import (ProblemError, any_problem_from_dict, problem_from_dict,
-                                 problem_from_json, two_body_from_dict)
-from orbit_opt.propagate import Status
+from orbit_opt.equinoctial.archive import Archive
+from orbit_opt.equinoctial.cost import J_PENALTY, TransferEvaluator
+from orbit_opt.search.de import DifferentialEvolution
+from orbit_opt.errors import ProblemError
+from orbit_opt.registry import any_problem_from_dict
+from orbit_opt.equinoctial.problem import problem_from_dict, problem_from_json
+from orbit_opt.propagation.status import Status
 
 
 def _global_dict():
@@ -183,7 +184,7 @@ def test_de_operators_follow_section_4_2():
 
 
 def test_archive_keeps_distinct_converged_solutions():
-    from orbit_opt.cost import Evaluation
+    from orbit_opt.equinoctial.cost import Evaluation
     a = Archive(tolerance=1e-8)
 
     def ev(x7f, arcs, j=1e-10, status=Status.OK):
@@ -197,8 +198,8 @@ def test_archive_keeps_distinct_converged_solutions():
 
 
 def test_candidates_are_distinct_and_spread_over_ranks():
-    from orbit_opt.de import Generation
-    from orbit_opt.solve import distinct_candidates
+    from orbit_opt.search.de import Generation
+    from orbit_opt.equinoctial.campaign import distinct_candidates
     rng = np.random.default_rng(1)
     pop = rng.random((50, 8))
     pop[10] = pop[3] + 1e-6          # a near-duplicate of a better individual
@@ -214,8 +215,8 @@ def test_candidates_are_distinct_and_spread_over_ranks():
 
 
 def test_pooled_snapshots_keep_the_spread_of_a_collapsed_population():
-    from orbit_opt.de import Generation
-    from orbit_opt.solve import distinct_candidates, pooled
+    from orbit_opt.search.de import Generation
+    from orbit_opt.equinoctial.campaign import distinct_candidates, pooled
     rng = np.random.default_rng(2)
     collapsed = np.tile(rng.random(8), (50, 1))          # the last generation: one point
     final = Generation(3000, collapsed, np.full(50, 0.1), 0, 0)

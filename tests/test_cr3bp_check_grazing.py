@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from orbit_opt.cr3bp import check
+from orbit_opt.verify import cr3bp as check
 
 HERE = os.path.dirname(__file__)
 

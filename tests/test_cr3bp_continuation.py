@@ -5,7 +5,15 @@ it on its family.
 The candidate (tests/data/cr3bp_l1l2_jump_candidate.json) is a DE candidate of L1 -> L2 whose
 smoothed family has a second extremal close by: with longer steps Newton lands on it between
 p = 27.5 and 30.8 (997.03 -> 993.79 kg), and bang-bang then gives 993.80 kg instead of
-997.04 kg (measured 2026-12-15)."""
+997.04 kg (measured 2026-12-15).
+
+Whether a given step lands there is decided by the last bits (the compiled integrators target
+the host CPU): the regrow = 1.5 walk's step 27.53 -> 30.81 lands on 993.79 kg after a one-ulp
+change of chi[0] or chi[1] or at tol 1e-12, and fails (then is refined, on the family) at
+the stored chi on an AVX2 host. So the guard is tested on a landing made certain: one Newton
+solve of the walk at p = 32 is started from the other extremal's solution stored beside the
+candidate. The walks start from the family's stored solution at p = 8, after the first step,
+which the guard cannot judge (no rate yet)."""
 import json
 import math
 from dataclasses import replace
@@ -17,7 +25,7 @@ import pytest
 from orbit_opt import catalogue
 from orbit_opt.cr3bp.leg import RouteOptions
 from orbit_opt.shooting import smoothing
-from orbit_opt.strategies import cr3bp_work
+from orbit_opt.cr3bp import work as cr3bp_work
 
 CAND = json.loads((Path(__file__).parent / "data" / "cr3bp_l1l2_jump_candidate.json").read_text())
 
@@ -34,7 +42,7 @@ def test_jumped_compares_the_rate_per_unit_log_p():
 @pytest.fixture(scope="module")
 def start():
     problem = catalogue.builtin(CAND["problem"])
-    tp, leg = cr3bp_work._SOLVERS.get(problem)
+    tp, leg = cr3bp_work.SOLVERS.get(problem)
     x0, xf, tof = tp.boundary(np.array(CAND["chi"]))
     z1 = leg.fuel_from_energy(x0, xf, tof, np.array(CAND["z_energy"]), RouteOptions())
     assert z1 is not None
@@ -63,11 +71,70 @@ def test_the_walk_stops_at_the_first_p_whose_bang_bang_converges(start):
     assert p_end > p and m_end == pytest.approx(m_f, abs=1e-8)
 
 
-def test_the_jump_guard_keeps_the_walk_on_its_family(start):
-    m_f, _, stages = _walk(start, regrow=1.5)
-    assert m_f == pytest.approx(997.0428, abs=1e-3)
-    smooth = [s[3] for s in stages if s[0] == "smooth"]
-    assert max(abs(np.diff(smooth))) < 1e-3             # no 3 kg step on the way (internal units)
-    # without the guard the same step control lands on the other extremal
-    m_jump, _, _ = _walk(start, regrow=1.5, max_jump=math.inf)
+ON_FAMILY, OTHER = CAND["on_family"], CAND["other_extremal"]
+
+
+@pytest.fixture(scope="module")
+def leg_at_p8():
+    problem = catalogue.builtin(CAND["problem"])
+    tp, leg = cr3bp_work.SOLVERS.get(problem)
+    return leg, tp.boundary(np.array(CAND["chi"])), tp.spacecraft.m0_kg
+
+
+def _walk_from_p8(leg_at_p8, monkeypatch=None, **opts):
+    """The smoothing walk p = 8 -> 64 from the family's stored solution: (m_f [kg] at its end,
+    p reached, smoothed m_f [kg] by p, whether the landing was made). With monkeypatch, the
+    first damped Newton solve of a step to p = 32 starts from the other extremal's stored
+    solution there instead (a landing on it, whatever the host's last bits).
+
+    min_step_ratio 1.01: a refused step is refined like a failed one, and with the default
+    1.05 a refused step shorter than 1.05^2 in p ends the walk (the first try of p = 32 comes
+    from p = 29.34 here: 1.09)."""
+    leg, (x0, xf, tof), m0 = leg_at_p8
+    landed = []
+    if monkeypatch is not None:
+        newton = leg.newton
+
+        def landing(x0_, xf_, tof_, z, law, p=1.0, max_nfev=60, method="auto"):
+            if not landed and law == "fuel_exp" and p == OTHER["p"] and method == "newton":
+                landed.append(p)
+                z = np.array(OTHER["z"])
+            return newton(x0_, xf_, tof_, z, law, p, max_nfev=max_nfev, method=method)
+
+        monkeypatch.setattr(leg, "newton", landing)
+    stages = []
+    z, p = leg.continuation(x0, xf, tof, np.array(ON_FAMILY["z"]), ON_FAMILY["p"],
+                            replace(RouteOptions(), p_max=64.0, min_step_ratio=1.01, **opts),
+                            stages)
+    if monkeypatch is not None:
+        monkeypatch.undo()
+    m_f = float(leg.propagate(x0, z, tof, "fuel_exp", p).y[6]) * m0
+    smooth = {s[1]: s[3] * m0 for s in stages if s[0] == "smooth"}
+    return m_f, p, smooth, bool(landed)
+
+
+def test_the_jump_guard_keeps_the_walk_on_its_family(leg_at_p8, monkeypatch):
+    # the stored solutions: each converges where it is stored (no Newton step needed)
+    leg, (x0, xf, tof), m0 = leg_at_p8
+    for s in (ON_FAMILY, OTHER):
+        F, pr = leg.residual(x0, xf, tof, np.array(s["z"]), "fuel_exp", s["p"])
+        assert np.linalg.norm(F) < 1e-10 and float(pr.y[6]) * m0 == pytest.approx(
+            s["m_f_kg"], abs=1e-3)
+    # a landing on the other extremal at p = 32: the guard refuses it (|d m_f / d ln p|
+    # ~3 kg over at most ln 2, the family's ~0.02 kg per unit ln p), refines the step and
+    # the walk goes on along its family to p = 64 (997.0391 kg)
+    m_f, p, smooth, landed = _walk_from_p8(leg_at_p8, monkeypatch)
+    assert landed and p == 64.0
+    assert m_f == pytest.approx(997.0391, abs=1e-3)
+    assert smooth[32.0] == pytest.approx(997.0305, abs=1e-3)
+    steps = np.diff([smooth[k] for k in sorted(smooth)])
+    assert max(abs(steps)) < 0.2                        # kg: no 3 kg step on the way
+    # without the guard the walk takes the landing and ends on the other extremal
+    m_jump, p_jump, smooth_jump, landed = _walk_from_p8(leg_at_p8, monkeypatch, max_jump=math.inf)
+    assert landed and smooth_jump[32.0] == pytest.approx(OTHER["m_f_kg"], abs=1e-3)
     assert m_jump < m_f - 3.0
+    # the real walk with the step control under which Newton may land there on its own
+    # (which it does is the host's last bits): guarded, it ends on its family either way
+    m_own, p_own, smooth_own, _ = _walk_from_p8(leg_at_p8, regrow=1.5)
+    assert p_own == 64.0 and m_own == pytest.approx(m_f, abs=1e-6)
+    assert max(abs(np.diff([smooth_own[k] for k in sorted(smooth_own)]))) < 0.2

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from orbit_opt.cr3bp import EARTH_MOON, store
-from orbit_opt.cr3bp.check import check_record
+from orbit_opt.verify.cr3bp import check_record
 from orbit_opt.cr3bp.leg import RouteOptions
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point
-from orbit_opt.cr3bp.problems import (CircularToHaloProblem, circular_state, from_definition,
-                                      kick_direction, to_definition)
+from orbit_opt.cr3bp.problem import CircularToHaloProblem, circular_state, kick_direction
+from orbit_opt.cr3bp.definition import from_definition, to_definition
 
 from test_cr3bp_transfer import _check_stored, stored
 
@@ -142,9 +142,9 @@ def test_kick_problem_through_the_pipeline_rows_converges_at_the_energy_level():
     """A user-defined problem with the kick on, as the pipeline carries it (CR3BPProblem,
     multistep.ROUTES["cr3bp"], cr3bp_work.energy_rows): chi of length 8 and an energy
     solution from scratch at a cheap setting (r0 250 000 km, TOF 20 d: ~2 revolutions)."""
-    from orbit_opt.problems import cr3bp_from_dict
-    from orbit_opt.strategies import cr3bp_work
-    from orbit_opt.strategies.multistep import ROUTES
+    from orbit_opt.cr3bp.request import cr3bp_from_dict
+    from orbit_opt.cr3bp import work as cr3bp_work
+    from orbit_opt.registry import ROUTES
     d = to_definition(CircularToHaloProblem(name="user-kick", r0_km=250000.0,
                                             tof_days=(5.0, 30.0), dv0_bounds_km_s=(0.0, 0.2)))
     p = cr3bp_from_dict(dict(name="user-kick", definition=d, dynamics="cr3bp",
@@ -154,7 +154,7 @@ def test_kick_problem_through_the_pipeline_rows_converges_at_the_energy_level():
     assert rt.chi_names(p)[5:] == ["dv0_km_s", "alpha0", "delta0"] and len(lo) == len(hi) == 8
     # the energy solution without a kick (from lambda = 0, which converges here) is the warm
     # start of the rows, as a neighbour row's costates are in the pipeline
-    tp, leg = cr3bp_work._SOLVERS.get(p)
+    tp, leg = cr3bp_work.SOLVERS.get(p)
     chi0 = np.array([EARTH_MOON.days_to_tu(20.0), 0.0, 0.0, 2.0, 0.35, 0.0, 0.0, 0.0])
     z0, _, ok, _ = leg.newton(*tp.boundary(chi0), np.zeros(6), "energy", max_nfev=40)
     assert ok
@@ -172,7 +172,7 @@ def test_the_kick_can_be_switched_on_by_an_override_and_bad_bounds_are_named():
     """`orbit-opt request paper001-circular-l1halo --set definition.dv0_bounds_km_s=0,0.06`:
     the catalogue definition leaves the key out while the kick is off."""
     from orbit_opt import catalogue
-    from orbit_opt.problems import ProblemError
+    from orbit_opt.errors import ProblemError
     base = catalogue.builtin("paper001-circular-l1halo")
     on = base.with_overrides(["definition.dv0_bounds_km_s=0,0.06"])
     assert on.transfer.kick and on.transfer.chi_names[-3:] == ("dv0_km_s", "alpha0", "delta0")

@@ -7,18 +7,20 @@ import os
 import numpy as np
 import pytest
 
-from orbit_opt.cr3bp import EARTH_MOON, ballistic, spiral, store
+from orbit_opt.cr3bp import EARTH_MOON, spiral, store
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
-from orbit_opt.cr3bp.leg import LegSolver, Spacecraft
-from orbit_opt.cr3bp.multishoot import MultipleShootingLegSolver
+from orbit_opt.cr3bp.leg import LegSolver
+from orbit_opt.spacecraft import Spacecraft
+from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point
 from orbit_opt.cr3bp.omega_search import OmegaSearchOptions, search_omega
-from orbit_opt.cr3bp.problems import HaloToHaloProblem, from_definition, to_definition
+from orbit_opt.cr3bp.problem import HaloToHaloProblem
+from orbit_opt.cr3bp.definition import from_definition, to_definition
 
 C = EARTH_MOON
 MU = C.mu
 SC = Spacecraft(1000.0, 0.5, 3000.0)
-T, CEX = SC.thrust_internal(C), SC.exhaust_internal(C)
+T, CEX = C.thrust(SC), C.exhaust_velocity(SC)
 RP = (6378.137 + 400.0) / C.length_km
 RA = 42164.0 / C.length_km
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from orbit_opt.cr3bp import EARTH_MOON, spiral, store
-from orbit_opt.cr3bp.check import check_record
+from orbit_opt.verify.cr3bp import check_record
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
-from orbit_opt.cr3bp.problems import from_definition, to_definition
+from orbit_opt.cr3bp.definition import from_definition, to_definition
 
 from test_cr3bp_gto import _problem_of, _stored_gto, _z_of
 from test_cr3bp_transfer import _check_stored
@@ -196,6 +196,6 @@ def test_a_given_kick_and_the_kick_in_chi_conflict():
     with pytest.raises(ValueError, match="dv0_in_chi needs the kick"):
         GtoToHaloProblem(dv0_in_chi=True)
     from orbit_opt import catalogue
-    from orbit_opt.problems import ProblemError
+    from orbit_opt.errors import ProblemError
     with pytest.raises(ProblemError, match="definition.dv0_in_chi"):
         catalogue.builtin("paper001-gto-l1halo").with_overrides(["definition.dv0_in_chi=true"])

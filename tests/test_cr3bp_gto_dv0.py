@@ -7,11 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from orbit_opt.cr3bp import EARTH_MOON, check, spiral, store
-from orbit_opt.cr3bp.check import check_record
+from orbit_opt.cr3bp import EARTH_MOON, spiral, store
+from orbit_opt.verify import cr3bp as check
+from orbit_opt.verify.cr3bp import check_record
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.cr3bp.omega_search import search_omega
-from orbit_opt.cr3bp.problems import from_definition, kick_direction, to_definition
+from orbit_opt.cr3bp.definition import from_definition, to_definition
+from orbit_opt.cr3bp.problem import kick_direction
 
 from test_cr3bp_gto import _gto_def, _problem_of, _stored_gto, _z_of
 from test_cr3bp_transfer import _check_stored
@@ -205,7 +207,8 @@ def test_kick_definition_round_trip():
 def test_the_kick_can_be_switched_on_by_an_override():
     """`--set definition.dv0_bounds_km_s=0,0.06` on the catalogue's GTO case."""
     from orbit_opt import catalogue
-    from orbit_opt.problems import ProblemError, cr3bp_from_dict
+    from orbit_opt.errors import ProblemError
+    from orbit_opt.cr3bp.request import cr3bp_from_dict
     base = catalogue.builtin("paper001-gto-l1halo")
     on = base.with_overrides(["definition.dv0_bounds_km_s=0,0.06"])
     assert on.transfer.kick and on.transfer.dv0_bounds_km_s == (0.0, 0.06)

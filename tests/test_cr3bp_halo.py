@@ -1,7 +1,7 @@
 """CR3BP constants, ballistic dynamics + STM, halo orbits (paper 001 section 5).
 
 The reference figures (periods 2.7459 / 3.4086 TU, x0, v_y0, the far-crossing z) are the
-ones measured independently in /work/shared/notes/p001-notes.md and printed in the paper's
+ones measured independently (docs/model-facts.md#cr3bp-constants) and printed in the paper's
 Table 9; the module computes them, the tests only compare.
 """
 import json
@@ -13,8 +13,11 @@ import numpy as np
 import pytest
 
 from orbit_opt.cr3bp import ballistic, halo
-from orbit_opt.cr3bp.constants import (EARTH_MOON, EARTH_MOON_SIDEREAL, SystemConstants,
-                                       earth_moon, libration_point)
+from orbit_opt.cr3bp.earth_moon import (EARTH_MOON,
+                                        EARTH_MOON_SIDEREAL,
+                                        SystemConstants,
+                                        earth_moon,
+                                        libration_point)
 from orbit_opt.cr3bp.halo import HaloOrbit, halo_orbit
 
 MU = EARTH_MOON.mu
@@ -114,7 +117,7 @@ def _check_periodic(h: HaloOrbit, A_z_km: float):
 
 
 @pytest.mark.parametrize("point, T_ref, x0_ref, vy0_ref, z_far_km", [
-    ("L1", 2.7459, 0.823383, 0.133228, -6910.0),      # Table 9 tau_h1 bound; p001-notes
+    ("L1", 2.7459, 0.823383, 0.133228, -6910.0),      # Table 9 tau_h1 bound; docs/model-facts.md#cr3bp-constants
     ("L2", 3.4086, 1.117212, 0.185219, -11209.0),     # Table 9 tau_h2 bound
 ])
 def test_paper_halos_8000_km(point, T_ref, x0_ref, vy0_ref, z_far_km):

@@ -5,7 +5,7 @@ stub, so the control itself is what is tested.
 
 The case behind it: circular seed 7's first round hit SLSQP's iteration limit at 1469.29 kg,
 inside the box; the NLP then stopped there, while re-centring reaches 1483.25 kg
-(docs/results/cr3bp-halo-notes.md, "Fuel start along TOF")."""
+(docs/research-log/cr3bp-halo.md#fuel-start-along-tof-routes-before-restarts-and-the-nlps-iteration-limit-2026-12-15-third-session)."""
 from types import SimpleNamespace
 
 import numpy as np

@@ -11,7 +11,7 @@ import pytest
 
 from orbit_opt import catalogue
 from orbit_opt.cr3bp import nlp
-from orbit_opt.cr3bp.problems import CircularToHaloProblem, HaloToHaloProblem
+from orbit_opt.cr3bp.problem import CircularToHaloProblem, HaloToHaloProblem
 
 
 def test_periods_are_the_phases_with_a_whole_period_box():

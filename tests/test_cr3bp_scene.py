@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from orbit_opt import scene
+from orbit_opt.views import scene
 from orbit_opt.cr3bp import store
 
 
@@ -42,7 +42,7 @@ def test_scene_without_spiral_has_no_powered_curve():
 
 
 def test_report_draws_the_spiral_and_its_thrust(tmp_path, monkeypatch):
-    from orbit_opt import plots
+    from orbit_opt.views import plots
     from orbit_opt_nodes import report
     rec = _gto()
     seen = {}

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from orbit_opt import catalogue
-from orbit_opt.cr3bp import check, tof_walk
+from orbit_opt.verify import cr3bp as check
+from orbit_opt.cr3bp import tof_walk
 from orbit_opt.cr3bp.leg import RouteOptions
-from orbit_opt.strategies import cr3bp_work
+from orbit_opt.cr3bp import work as cr3bp_work
 
 CAND = json.loads((Path(__file__).parent / "data" /
                    "cr3bp_circular_tof_walk_candidate.json").read_text())
@@ -24,7 +25,7 @@ CAND = json.loads((Path(__file__).parent / "data" /
 @pytest.fixture(scope="module")
 def case():
     problem = catalogue.builtin(CAND["problem"])
-    tp, leg = cr3bp_work._SOLVERS.get(problem)
+    tp, leg = cr3bp_work.SOLVERS.get(problem)
     k = cr3bp_work.n_chi(problem)
     p = np.array(CAND["params"], float)
     return problem, tp, leg, p[:k], p[k:]

@@ -13,12 +13,15 @@ from scipy.integrate import solve_ivp
 
 from orbit_opt.cr3bp import EARTH_MOON, ballistic
 from orbit_opt.cr3bp.act import act_to_costates, costates_to_act
-from orbit_opt.cr3bp.leg import LegSolver, RouteOptions, Spacecraft
+from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+from orbit_opt.spacecraft import Spacecraft
 from orbit_opt.cr3bp.nlp import ChiEvaluator
-from orbit_opt.cr3bp.problems import (CircularToHaloProblem, HaloSpec, HaloToHaloProblem,
-                                      circular_state)
+from orbit_opt.cr3bp.problem import (CircularToHaloProblem,
+                                     HaloSpec,
+                                     HaloToHaloProblem,
+                                     circular_state)
 from orbit_opt.cr3bp import store
-from orbit_opt.indirect import integrators
+from orbit_opt.propagation import cartesian_integrators as integrators
 
 MU = EARTH_MOON.mu
 CASES = ("l1halo-l2halo", "circular-l1halo", "gto-l1halo")

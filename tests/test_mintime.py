@@ -8,9 +8,10 @@ H = 0 end are properties of the extremals, reached only if every point is one.
 import numpy as np
 import pytest
 
-from orbit_opt import catalogue, mintime, solutions
-from orbit_opt.continuation import with_thrust
-from orbit_opt.cost import TransferEvaluator
+from orbit_opt import catalogue, solutions
+from orbit_opt.equinoctial import min_time as mintime
+from orbit_opt.equinoctial.families import with_thrust
+from orbit_opt.equinoctial.cost import TransferEvaluator
 
 P = with_thrust(catalogue.builtin("paper000-reference"), 1000.0)
 

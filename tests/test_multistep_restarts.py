@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from orbit_opt import catalogue
-from orbit_opt.problems import ProblemError
+from orbit_opt.errors import ProblemError
 from orbit_opt.strategies import multistep
 from orbit_opt.strategies.base import LocalPipeline
 

@@ -1,11 +1,11 @@
 """Issue 13: a paper 001 route answer is re-propagated in the manager before it can become a
-result (orbit_opt.interplanetary.check, hand-written equations under scipy's DOP853)."""
+result (orbit_opt.verify.interplanetary, hand-written equations under scipy's DOP853)."""
 import copy
 
 import pytest
 
-from orbit_opt.interplanetary import solution_io
-from orbit_opt.interplanetary.check import check_record
+from orbit_opt.interplanetary import store as solution_io
+from orbit_opt.verify.interplanetary import check_record
 
 NAMES = ["paper001-earth-mars", "paper001-earth-venus", "paper001-earth-apophis-earth",
          "paper001-gtoc3"]

@@ -13,10 +13,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from orbit_opt.ephemeris import body_state
-from orbit_opt.indirect.multishoot import ChainError, ChainNode, ChainProblem, MultiShooter
-from orbit_opt.indirect.route import solve_leg
-from orbit_opt.interplanetary import ProblemError, earth_mars, multileg, solution_io
-from orbit_opt.interplanetary.catalogue import PAPER_SOLUTIONS, builtin_p001, by_name
+from orbit_opt.interplanetary.chain_shooting import (ChainError,
+                                                     ChainNode,
+                                                     ChainProblem,
+                                                     MultiShooter)
+from orbit_opt.interplanetary.leg_route import solve_leg
+from orbit_opt.interplanetary import ProblemError, earth_mars, multileg, store as solution_io
+from orbit_opt.interplanetary.cases import PAPER_SOLUTIONS, builtin_p001, by_name
 from orbit_opt.interplanetary.problem import InterplanetaryProblem, Node
 
 DAY = 86400.0
@@ -38,7 +41,7 @@ def test_builtin_problems_and_dict_round_trip():
     ev = by_name("earth-venus")
     assert [n.type for n in ev.nodes] == ["departure"] + ["free_point"] * 4 + ["rendezvous"]
     assert multileg.chi_bounds(ev)[0] == (2000.0, 2110.0)
-    assert sum(b[1] for b in ev.tof_bounds_days) == 1170.0       # p001-notes: TOF 800-1170 d
+    assert sum(b[1] for b in ev.tof_bounds_days) == 1170.0       # docs/model-facts.md#earth-venus-landscape: TOF 800-1170 d
 
 
 def _bad(d, path, value):
@@ -76,7 +79,7 @@ def test_body_without_elements_is_rejected(monkeypatch):
     cat = copy.deepcopy(small_bodies.catalogue())
     cat["bodies"]["2000 SG344"]["elements"] = None
     monkeypatch.setattr(small_bodies, "catalogue", lambda: cat)
-    from orbit_opt.interplanetary.catalogue import earth_apophis_earth
+    from orbit_opt.interplanetary.cases import earth_apophis_earth
     d = earth_apophis_earth().to_dict()
     with pytest.raises(ProblemError, match=r"nodes\[1\]\.body.*no elements"):
         InterplanetaryProblem.from_dict(_bad(d, ("nodes", 1, "body"), "2000 SG344"))
@@ -107,7 +110,7 @@ def test_gtoc3_problem_data():
 
 def test_rows_beyond_the_mission_length_are_infeasible_without_a_solve():
     from orbit_opt import catalogue
-    from orbit_opt.strategies.p001_work import energy_rows
+    from orbit_opt.interplanetary.work import energy_rows
     tb = catalogue.builtin("paper001-gtoc3")
     ub = [hi for _, hi in multileg.chi_bounds(tb.interplanetary)]      # 4760 days of legs
     out = energy_rows(tb, [ub])
@@ -189,10 +192,35 @@ def test_flyby_chain_conditions(eae_paper):
     # here the anti-primer extremal (cos = -1: v_inf along +lambda_v) is the maximum of m_f
     # over the direction: rotating u by 5 mrad either way loses mass (second order)
     assert cos < 0
+    # (the four roots are 1421.663, 1421.695, 1421.832, 1421.829 kg against 1421.895, the same
+    # to 1e-6 kg under one-ulp changes of chi or sol.z and tolerance 1e-12..1e-14; whether the
+    # direct solve of the first one converges is not: where it does not, the retry does)
     rot = multileg.direction_check(pb, chi, sol, angle=0.005)
     assert all(np.isfinite(rot)) and max(rot) < sol.m_f_kg - 0.05
     assert abs(b["lambda_f"][6]) < 1e-9
     assert 1400.0 < sol.m_f_kg < 1500.0
+
+
+def test_direction_check_retries_a_rotated_solve_that_fails(eae_paper, monkeypatch):
+    """Every first solve of a shooter stopped after 4 evaluations (not converged; a host
+    whose last bits send hybr astray): direction_check still finds the four roots (the
+    retry of _rotation_walk), not NaN."""
+    from orbit_opt.interplanetary.chain_shooting import MultiShooter
+    pb, chi, sol = eae_paper
+    rot = multileg.direction_check(pb, chi, sol, angle=0.005)
+    solve, starved_calls = MultiShooter.solve, []
+
+    def starved(self, z0, max_nfev=60, offset=None):
+        if not getattr(self, "_starved", False):
+            self._starved = True
+            starved_calls.append(1)
+            return replace(solve(self, z0, 4, offset), converged=False)
+        return solve(self, z0, max_nfev, offset)
+
+    monkeypatch.setattr(MultiShooter, "solve", starved)
+    again = multileg.direction_check(pb, chi, sol, angle=0.005)
+    assert len(starved_calls) > 4              # the retries ran (on shooters of their own)
+    assert np.allclose(again, rot, rtol=0, atol=1e-6)
 
 
 def test_flyby_costate_gradient_against_finite_differences(eae_paper):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orbit_opt.indirect.multishoot import ChainNode, ChainProblem, MultiShooter
+from orbit_opt.interplanetary.chain_shooting import ChainNode, ChainProblem, MultiShooter
 from orbit_opt.interplanetary import earth_mars, multileg, segments
-from orbit_opt.interplanetary.catalogue import PAPER_SOLUTIONS, by_name
+from orbit_opt.interplanetary.cases import PAPER_SOLUTIONS, by_name
 
 DAY = 86400.0
 
@@ -86,7 +86,8 @@ def test_gtoc3_cut_chain_tracks_the_step_the_whole_legs_do_not():
 def test_nlp_wall_time_budget_ends_with_the_best_exact_point():
     """multileg.optimise with a budget: when it runs out the NLP returns the best converged
     (exact bang-bang) point so far and says so; the pipeline's search section carries it."""
-    from orbit_opt.problems import ProblemError, two_body_from_dict
+    from orbit_opt.errors import ProblemError
+    from orbit_opt.interplanetary.request import two_body_from_dict
     pb = earth_mars()
     chi = np.array(PAPER_SOLUTIONS[pb.name]["chi"])
     res = multileg.optimise(pb, chi, maxiter=20, max_wall_s=1e-3)
@@ -109,7 +110,7 @@ def test_nlp_wall_time_budget_ends_with_the_best_exact_point():
 def test_stored_chain_record_resumes_as_the_same_solution(name):
     """resume.py: a stored record's legs -> unknowns on the cut chain; one exact bang-bang
     Newton check holds and gives the stored m_f and switches (the NLP can resume there)."""
-    from orbit_opt.interplanetary import resume, solution_io
+    from orbit_opt.interplanetary import resume, store as solution_io
     pb = by_name(name)
     rec = solution_io.load(name)
     chi, sol = resume.solution(pb, rec, multileg.segment_counts(pb))

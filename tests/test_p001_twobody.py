@@ -9,12 +9,12 @@ from scipy.integrate import solve_ivp
 
 from orbit_opt.dynamics import cartesian
 from orbit_opt.ephemeris import EpochOutOfRange, de421, planet_state, small_bodies
-from orbit_opt.indirect import integrators
-from orbit_opt.indirect.route import RouteOptions, energy_mass, energy_solve, solve_leg
-from orbit_opt.indirect.propagate import LegPropagator
+from orbit_opt.propagation import cartesian_integrators as integrators
+from orbit_opt.interplanetary.leg_route import RouteOptions, energy_mass, energy_solve, solve_leg
+from orbit_opt.propagation.cartesian import LegPropagator
 from orbit_opt.interplanetary import ProblemError, earth_mars
 from orbit_opt.interplanetary.free_epoch import EpochEvaluator, epoch_gradient
-from orbit_opt.interplanetary import solution_io
+from orbit_opt.interplanetary import store as solution_io
 
 AU = de421.ephemeris().au_km
 
@@ -218,7 +218,7 @@ def test_continuation_tends_to_bang_bang(paper_fuel_route):
     mf = np.array([s.m_f_kg for s in smooth])
     assert np.all(np.diff(mf) > 0)
     # mean distance of u from {0, 1}: 0.28 at p = 2, 0.04 at p = 1024 (a near-singular
-    # stretch with rho ~ 0 keeps it from vanishing faster, as p001-notes says)
+    # stretch with rho ~ 0 keeps it from vanishing faster, see docs/model-facts.md#continuation-traps)
     grey = np.array([np.mean(np.minimum(s.u, 1.0 - s.u)) for s in smooth])
     assert np.all(np.diff(grey) < 0)
     assert grey[-1] < 0.06 and grey[-1] < grey[0] / 4
@@ -255,7 +255,7 @@ def test_free_epoch_gradient_against_finite_differences(paper_fuel_route):
     assert all(p.warm for p in ev.history)
     assert g0 == pytest.approx(fd0, rel=1e-4, abs=1e-6)
     assert gt == pytest.approx(fdt, rel=1e-4, abs=1e-6)
-    assert abs(g0) > 0.01     # p001-notes: the printed epochs are not stationary in DE421
+    assert abs(g0) > 0.01     # docs/model-facts.md#earth-mars-landscape: the printed epochs are not stationary in DE421
 
 
 def test_route_on_a_neighbour_problem():

@@ -6,7 +6,7 @@ import numpy as np
 
 from orbit_opt import catalogue
 from orbit_opt.interplanetary import multileg
-from orbit_opt.strategies import p001_work
+from orbit_opt.interplanetary import work as p001_work
 
 
 def test_a_candidate_without_a_converged_nlp_point_fails_with_its_reason(monkeypatch):

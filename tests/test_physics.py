@@ -5,12 +5,15 @@ import heyoka as hy
 import numpy as np
 import pytest
 
-from orbit_opt import jit
+from orbit_opt.propagation import equinoctial_integrators as jit
 from orbit_opt.catalogue import builtin
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.dynamics.mee_indirect import gauss_matrix
-from orbit_opt.elements import (cartesian_to_mee, classical_to_mee, lvlh_frame,
-                                mee_to_cartesian, mee_to_classical)
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.dynamics.equinoctial import gauss_matrix
+from orbit_opt.equinoctial.elements import (cartesian_to_mee,
+                                            classical_to_mee,
+                                            lvlh_frame,
+                                            mee_to_cartesian,
+                                            mee_to_classical)
 
 TOL = 1e-13
 

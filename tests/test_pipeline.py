@@ -167,7 +167,7 @@ def test_a_problem_defined_a_moment_ago_can_be_requested_at_once(graph):
     for k in range(3):
         p = catalogue.builtin("paper000-global").to_dict()
         p["name"] = f"user-defined-then-requested-{k}"
-        from orbit_opt.problems import problem_from_dict
+        from orbit_opt.equinoctial.problem import problem_from_dict
         m = convert.problem_to_msg(problem_from_dict(p))
         assert graph.call(S.DefineProblem, "/orbit_opt/define_problem",
                           S.DefineProblem.Request(problem=m)).ok

@@ -9,7 +9,7 @@ problem with the initial kick Delta v0 (section 5.4.1) solved with a tiny budget
 The solved case is a user-defined L1 -> L2 problem with a narrowed box around the paper's
 printed chi (TOF 12-15 d, tau_h1 0.2-0.5, tau_h2 1.3-1.7 TU) and an 8 x 3 DE, so that the
 whole file runs in about a minute; the catalogue entry with Tables 9-10's full box is
-measured by bench/cr3bp_pipeline.py.
+measured by research/cr3bp_pipeline.py.
 """
 import copy
 import json

@@ -2,11 +2,12 @@
 import numpy as np
 import pytest
 
+from orbit_opt.equinoctial import store as equinoctial_store
 from orbit_opt import solutions
 from orbit_opt.catalogue import builtin
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.propagate import Status
-from orbit_opt.propagate_batch import BatchEvaluator
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.propagation.status import Status
+from orbit_opt.equinoctial.batch_cost import BatchEvaluator
 
 TOL = 1e-10
 
@@ -22,7 +23,7 @@ def _random_rows(p, n=20, seed=11):
 
 
 def _near_rows(p, n=4, seed=12):
-    base = solutions.chi_of(solutions.stored("paper000-global"))
+    base = equinoctial_store.chi_of(solutions.stored("paper000-global"))
     rng = np.random.default_rng(seed)
     width = np.array(p.upper) - np.array(p.lower)
     rows = np.clip(base + 1e-5 * width * rng.standard_normal((n, 8)), p.lower, p.upper)
@@ -123,8 +124,8 @@ def test_rows_independent_of_lane_grouping(evaluator):
 
 @pytest.mark.parametrize("stop_event", [False, True])
 def test_step_and_switch_budgets_like_scalar(stop_event):
-    from orbit_opt.propagate import GuardSettings, MEEPropagator
-    from orbit_opt.propagate_batch import MEEBatchPropagator
+    from orbit_opt.propagation.equinoctial import GuardSettings, MEEPropagator
+    from orbit_opt.propagation.equinoctial_batch import MEEBatchPropagator
     p = builtin("paper000-global")
     ev = TransferEvaluator(p, tol=TOL)
     guards = GuardSettings(max_steps=120, max_switches=3)

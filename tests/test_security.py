@@ -1,7 +1,6 @@
 """Issue 13: which DDS security the Fast DDS in our wheels supports, measured (README,
 "Multi-host deployment"). If a wheel update brings the security plugins, this fails and
 the README must be updated (and SROS2 tested for real)."""
-import os
 import shutil
 import subprocess
 import sys

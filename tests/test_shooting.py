@@ -142,8 +142,8 @@ def test_every_dynamics_uses_the_shared_loop(monkeypatch):
     """The two-body leg route and the CR3BP leg both walk p through continue_smoothing (a
     spy counts the calls): one continuation loop, several dynamics."""
     from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
-    from orbit_opt.cr3bp.problems import HaloToHaloProblem
-    from orbit_opt.indirect import route
+    from orbit_opt.cr3bp.problem import HaloToHaloProblem
+    from orbit_opt.interplanetary import leg_route as route
     from orbit_opt.interplanetary import earth_mars
 
     calls = []

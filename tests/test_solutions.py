@@ -6,9 +6,10 @@ the residuals of these stored chi and fails here.
 import numpy as np
 import pytest
 
+from orbit_opt.equinoctial import store as equinoctial_store
 from orbit_opt import catalogue, solutions
-from orbit_opt.cost import TransferEvaluator
-from orbit_opt.propagate import Status
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.propagation.status import Status
 
 # paper 000's records (MEE); paper 001's carry a "dynamics" key and have their own tests
 RECORDS = [r for r in solutions.load_all() if r.get("dynamics", "mee_indirect") == "mee_indirect"]
@@ -22,7 +23,7 @@ def test_there_are_stored_solutions():
 def test_stored_solution_reproduces(rec):
     p = catalogue.builtin(rec["problem"])
     ev = TransferEvaluator(p, tol=rec["integration_tolerance"])
-    chi = solutions.chi_of(rec)
+    chi = equinoctial_store.chi_of(rec)
     assert np.all(chi >= p.lower) and np.all(chi <= p.upper)
     e = ev.evaluate(chi)
     assert e.status == Status.OK

@@ -2,11 +2,13 @@
 import numpy as np
 import pytest
 
-from orbit_opt import catalogue, continuation, solutions, structured
+from orbit_opt.equinoctial import store as equinoctial_store
+from orbit_opt import catalogue, solutions
+from orbit_opt.equinoctial import families as continuation, fixed_structure as structured
 
 P = catalogue.builtin("paper000-global")
 REC = solutions.stored("paper000-global", 1)   # the DE-found extremal (16 s final coast)
-CHI = solutions.chi_of(REC)
+CHI = equinoctial_store.chi_of(REC)
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 
-from orbit_opt import scene
+from orbit_opt.views import scene
 from orbit_opt.ephemeris import body_state
 from orbit_opt.solutions import SOLUTIONS_DIR
 from orbit_opt_msgs import msg as M

@@ -8,8 +8,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={'orbit_opt': ['solutions/*.json', 'problems/*.yaml'],
-                  'orbit_opt.ephemeris': ['*.json']},
+    package_data={'orbit_opt.solutions': ['*.json'], 'orbit_opt.ephemeris': ['*.json']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -1,7 +1,11 @@
 """ros2 launch orbit_opt_nodes pipeline.launch.py evaluators:=4 record:=true output_dir:=runs
 
 For users with a full ROS 2 install (launch is not on PyPI; `orbit-opt up` does the same
-without it)."""
+without it). Every node loads `params_file` (default: the package's config/orbit_opt.yaml, one
+block per node); the launch arguments below override its values."""
+import os
+
+from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
@@ -9,14 +13,23 @@ from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
 
+PARAMS = LaunchConfiguration("params_file")
+
+
 def _evaluators(context):
     n = int(LaunchConfiguration("evaluators").perform(context))
     return [Node(package="orbit_opt_nodes", executable="evaluator", name=f"evaluator_{k}",
-                 output="screen") for k in range(1, n + 1)]
+                 parameters=[PARAMS], output="screen") for k in range(1, n + 1)]
 
 
 def generate_launch_description():
+    default_params = os.path.join(get_package_share_directory("orbit_opt_nodes"), "config",
+                                  "orbit_opt.yaml")
     return LaunchDescription([
+        DeclareLaunchArgument(
+            "params_file", default_value=default_params,
+            description="the graph's parameter file, one block per node (default: the "
+                        "package's config/orbit_opt.yaml)"),
         DeclareLaunchArgument(
             "evaluators", default_value="2",
             description="number of evaluator nodes (evaluator_1..N) started here; one per core "
@@ -33,16 +46,18 @@ def generate_launch_description():
             "batch_timeout_s", default_value="60.0",
             description="seconds [s] before the DE manager re-sends a batch an evaluator has not "
                         "answered to another evaluator (default 60.0)"),
-        Node(package="orbit_opt_nodes", executable="problem_server", output="screen"),
+        Node(package="orbit_opt_nodes", executable="problem_server", parameters=[PARAMS],
+             output="screen"),
         Node(package="orbit_opt_nodes", executable="de_manager", output="screen",
-             parameters=[{"batch_timeout_s": LaunchConfiguration("batch_timeout_s"),
+             parameters=[PARAMS, {"batch_timeout_s": LaunchConfiguration("batch_timeout_s"),
                           # with a recorder, a run waits (<= 10 s) until it has matched the
                           # manager's streams, so a request right after launch is logged too
                           "wait_for_recorder_s": PythonExpression(
                               ["10.0 if '", LaunchConfiguration("record"), "' == 'true' else 0.0"])}]),
-        Node(package="orbit_opt_nodes", executable="refiner", output="screen"),
+        Node(package="orbit_opt_nodes", executable="refiner", parameters=[PARAMS],
+             output="screen"),
         Node(package="orbit_opt_nodes", executable="recorder", output="screen",
-             parameters=[{"output_dir": LaunchConfiguration("output_dir")}],
+             parameters=[PARAMS, {"output_dir": LaunchConfiguration("output_dir")}],
              condition=IfCondition(LaunchConfiguration("record"))),
         OpaqueFunction(function=_evaluators),
     ])

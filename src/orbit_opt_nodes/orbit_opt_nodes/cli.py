@@ -26,19 +26,36 @@ def _node_cmd(exe: str, *ros_args: str) -> list:
 
 
 # ---- up -------------------------------------------------------------------------------------
+def default_params_file() -> str | None:
+    """The installed config/orbit_opt.yaml (None when the package is not installed)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory("orbit_opt_nodes"), "config",
+                            "orbit_opt.yaml")
+    except (ImportError, LookupError, ValueError):
+        return None
+    return path if os.path.exists(path) else None
+
+
 def cmd_up(args) -> int:
-    specs = [("problem_server", _node_cmd("problem_server"))]
-    specs.append(("de_manager", _node_cmd("de_manager", "-p",
+    params = args.params_file or default_params_file()
+    if args.params_file and not os.path.exists(args.params_file):
+        print(f"orbit-opt up: --params-file: no such file {args.params_file!r}", file=sys.stderr)
+        return 2
+    pf = ("--params-file", os.path.abspath(params)) if params else ()
+    specs = [("problem_server", _node_cmd("problem_server", *pf))]
+    specs.append(("de_manager", _node_cmd("de_manager", *pf, "-p",
                                           f"batch_timeout_s:={args.batch_timeout}",
                                           *([] if args.no_record else
                                             ["-p", "wait_for_recorder_s:=10.0"]))))
     if not args.no_refiner:
-        specs.append(("refiner", _node_cmd("refiner")))
+        specs.append(("refiner", _node_cmd("refiner", *pf)))
     if not args.no_record:
-        specs.append(("recorder", _node_cmd("recorder", "-p",
+        specs.append(("recorder", _node_cmd("recorder", *pf, "-p",
                                             f"output_dir:={os.path.abspath(args.record)}")))
     for k in range(1, args.evaluators + 1):
-        specs.append((f"evaluator_{k}", _node_cmd("evaluator", "-r", f"__node:=evaluator_{k}")))
+        specs.append((f"evaluator_{k}", _node_cmd("evaluator", *pf, "-r",
+                                                          f"__node:=evaluator_{k}")))
     procs = []
     stopping = {"flag": False}
 
@@ -368,6 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--log-dir", default=None, help="write each node's output to DIR/<node>.log")
     up.add_argument("--batch-timeout", type=float, default=60.0,
                     help="seconds before an unanswered batch is re-dispatched")
+    up.add_argument("--params-file", default=None, metavar="FILE",
+                    help="the graph's parameter file, one block per node (default: the "
+                         "installed config/orbit_opt.yaml); the options above override it")
     up.set_defaults(fn=cmd_up)
     rq = sub.add_parser("request", help="request a transfer and follow it to the result")
     rq.add_argument("problem")

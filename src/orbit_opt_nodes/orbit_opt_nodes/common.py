@@ -24,6 +24,10 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
+# The problem catalogue: only the latest one matters to a late joiner.
+CATALOGUE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                       reliability=ReliabilityPolicy.RELIABLE)
 # Streams keep their last 100 messages for late joiners: a recorder (or a client) whose
 # subscription matches after a short run has started still gets that run's first messages.
 # Volatile subscribers stay compatible and see only live traffic.
@@ -63,7 +67,7 @@ def guarded(what: str):
     a node down. The handler fills resp and sets resp.ok itself on success."""
     from functools import wraps
 
-    from orbit_opt.problems import ProblemError
+    from orbit_opt.errors import ProblemError
 
     def deco(handler):
         @wraps(handler)

@@ -5,8 +5,12 @@ import json
 from dataclasses import asdict, fields
 
 import numpy as np
-from orbit_opt import problems as P
-from orbit_opt import record_view
+from orbit_opt import registry
+from orbit_opt.constants import MU_EARTH_KM3_S2
+from orbit_opt.equinoctial import problem as P
+from orbit_opt.equinoctial.units import DU_KM
+from orbit_opt.errors import ProblemError
+from orbit_opt.views import record as record_view
 from orbit_opt_msgs import msg as M
 
 
@@ -22,7 +26,7 @@ def orbit_to_msg(o: P.Orbit) -> M.ClassicalElements:
 
 
 def problem_to_msg(p) -> M.TransferProblem:
-    if getattr(p, "dynamics", "mee") in P.DEFINITION_DYNAMICS:
+    if getattr(p, "dynamics", "mee") in registry.DEFINITION_DYNAMICS:
         return M.TransferProblem(name=p.name, description=p.description, method=p.method,
                                  dynamics=p.dynamics, definition_json=p.to_json())
     m = M.TransferProblem()
@@ -69,34 +73,34 @@ def _settings_dict(msg, cls) -> dict:
 def problem_from_msg(m: M.TransferProblem):
     """Validated core problem (Problem, TwoBodyProblem or CR3BPProblem by m.dynamics); raises ProblemError
     naming the field."""
-    if m.dynamics not in ("", "mee") + P.DEFINITION_DYNAMICS:
-        raise P.ProblemError(f"dynamics: unknown {m.dynamics!r}; expected one of "
-                             f"{', '.join(('mee',) + P.DEFINITION_DYNAMICS)}")
-    if m.dynamics in P.DEFINITION_DYNAMICS:
+    if m.dynamics not in ("", "mee") + registry.DEFINITION_DYNAMICS:
+        raise ProblemError(f"dynamics: unknown {m.dynamics!r}; expected one of "
+                             f"{', '.join(('mee',) + registry.DEFINITION_DYNAMICS)}")
+    if m.dynamics in registry.DEFINITION_DYNAMICS:
         try:
             d = json.loads(m.definition_json)
         except json.JSONDecodeError as exc:
-            raise P.ProblemError(f"definition_json: invalid JSON ({exc})")
+            raise ProblemError(f"definition_json: invalid JSON ({exc})")
         if isinstance(d, dict) and m.name and d.get("name") != m.name:
-            raise P.ProblemError(f"definition_json: name {d.get('name')!r} differs from {m.name!r}")
+            raise ProblemError(f"definition_json: name {d.get('name')!r} differs from {m.name!r}")
         if isinstance(d, dict) and d.get("dynamics", m.dynamics) != m.dynamics:
-            raise P.ProblemError(f"definition_json: dynamics {d.get('dynamics')!r} differs "
+            raise ProblemError(f"definition_json: dynamics {d.get('dynamics')!r} differs "
                                  f"from {m.dynamics!r}")
         if isinstance(d, dict):
             d = {**d, "dynamics": m.dynamics}
-        return P.any_problem_from_dict(d)
+        return registry.any_problem_from_dict(d)
     b = m.bounds
     if not (len(b.names) == len(b.lower) == len(b.upper)):
-        raise P.ProblemError("bounds: names, lower and upper must have the same length")
+        raise ProblemError("bounds: names, lower and upper must have the same length")
     if len(set(b.names)) != len(b.names):
-        raise P.ProblemError("bounds: duplicate parameter names")
+        raise ProblemError("bounds: duplicate parameter names")
     data = dict(
         name=m.name, description=m.description,
         initial_orbit=_msg_fields(m.initial_orbit), final_orbit=_msg_fields(m.final_orbit),
         constrained_final=[bool(x) for x in m.constrained_final],
         spacecraft=_msg_fields(m.spacecraft),
-        mu_km3_s2=float(m.mu_km3_s2) or P.MU_EARTH_KM3_S2,
-        du_km=float(m.du_km) or P.R_EARTH_KM,
+        mu_km3_s2=float(m.mu_km3_s2) or MU_EARTH_KM3_S2,
+        du_km=float(m.du_km) or DU_KM,
         bounds={n: [float(lo), float(hi)] for n, lo, hi in zip(b.names, b.lower, b.upper)},
         cost_variant=m.cost_variant or "eq31",
         unit_costate=bool(m.unit_costate),
@@ -251,7 +255,7 @@ def fill_job_response(resp, r, *, run_id="", problem="", wall_time_s=0.0):
 
 def job_result_from_response(resp):
     """strategies.JobResult from a Refine response (evaluation rebuilt from the result)."""
-    from orbit_opt.cost import Evaluation
+    from orbit_opt.equinoctial.cost import Evaluation
     from orbit_opt.strategies import JobResult
     r = resp.result
     chi = np.asarray(r.parameters, float) if len(r.parameters) else None

@@ -15,8 +15,8 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
-from orbit_opt import catalogue, strategies
-from orbit_opt.problems import ProblemError
+from orbit_opt import catalogue, registry, strategies
+from orbit_opt.errors import ProblemError
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 from orbit_opt_msgs.action import SolveTransfer
@@ -274,11 +274,10 @@ class DEManager(Node):
     def local_rows(self, kind, problem_msg, rows):
         """Rows evaluated here, as an evaluator would answer them (audit.py settles
         disagreements with this)."""
-        from orbit_opt.strategies import work as W
         key = id(problem_msg)
         if key not in self._local_problems:
             self._local_problems = {key: convert.problem_from_msg(problem_msg)}
-        out = W.rows_full(kind, self._local_problems[key], rows).values
+        out = registry.rows_full(kind, self._local_problems[key], rows).values
         return out[:, :1] if kind == "j_mod" else out
 
     def publish_diagnostics(self):

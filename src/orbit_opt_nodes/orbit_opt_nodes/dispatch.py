@@ -299,7 +299,7 @@ class Dispatcher:
     def evaluate(self, problem_msg, rows: np.ndarray, *, run_id: str, generation: int,
                  kind: str = "j_mod", cancelled=lambda: False,
                  on_wait=lambda waiting: None) -> np.ndarray:
-        """(n, k) outputs of the rows of a kind (strategies.work.ROW_KINDS); j_mod: (n, 1).
+        """(n, k) outputs of the rows of a kind (registry.ROW_KINDS); j_mod: (n, 1).
         Every batch is audited before it is returned (see audit.py)."""
         rows = np.atleast_2d(np.asarray(rows, float))
         m = len(rows)

@@ -18,8 +18,8 @@ import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
-from orbit_opt.problems import ProblemError
-from orbit_opt.strategies import work
+from orbit_opt.errors import ProblemError
+from orbit_opt import registry
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
@@ -140,15 +140,15 @@ class Evaluator(Node):
         kind = b.kind or "j_mod"
         n = int(b.n_params)
         p = convert.problem_from_msg(req.problem)
-        if n != work.row_columns(kind, p):
-            raise ProblemError(f"batch.n_params: kind {kind!r} has {work.row_columns(kind, p)} "
+        if n != registry.row_columns(kind, p):
+            raise ProblemError(f"batch.n_params: kind {kind!r} has {registry.row_columns(kind, p)} "
                                f"columns, got {n}")
         if len(b.parameters) != n * len(b.indices):
             raise ProblemError("batch.parameters: length must be n_params * len(indices)")
         if len(b.indices) > MAX_ROWS:
             raise ProblemError(f"batch: at most {MAX_ROWS} rows")
         rows = np.asarray(b.parameters, float).reshape(len(b.indices), n)
-        out = work.rows_full(kind, p, rows)
+        out = registry.rows_full(kind, p, rows)
         if self.delay_s:
             time.sleep(self.delay_s)
         resp.ok = True
@@ -180,7 +180,7 @@ class Evaluator(Node):
                 req.run_id, self.get_name(), stage, index, values, note, job,
                 convert.stamp_now(self)))
 
-        r = work.job(req.job or "polish", p, req.parameters, on_progress)
+        r = registry.job(req.job or "polish", p, req.parameters, on_progress)
         if self.delay_s:
             time.sleep(self.delay_s)
         convert.fill_job_response(resp, r, run_id=req.run_id, problem=p.name,

@@ -1,9 +1,7 @@
 """problem_server: the problem catalogue (built-in paper cases + user-defined)."""
 from __future__ import annotations
 
-import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from orbit_opt import catalogue
 
@@ -12,8 +10,6 @@ from orbit_opt_msgs import srv as S
 
 from . import common, convert
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)
 MAX_USER_PROBLEMS = 1000
 
 
@@ -22,9 +18,10 @@ class ProblemServer(Node):
         super().__init__("problem_server")
         self.problems = {p.name: p for p in catalogue.builtin_all()}
         self.builtin = set(self.problems)
-        self.pub = self.create_publisher(M.ProblemCatalog, "/orbit_opt/problems", LATCHED)
-        self.create_service(S.DefineProblem, "/orbit_opt/define_problem", self.on_define)
-        self.create_service(S.ListProblems, "/orbit_opt/list_problems", self.on_list)
+        self.pub = self.create_publisher(M.ProblemCatalog, f"{common.NS}/problems",
+                                         common.CATALOGUE)
+        self.create_service(S.DefineProblem, f"{common.NS}/define_problem", self.on_define)
+        self.create_service(S.ListProblems, f"{common.NS}/list_problems", self.on_list)
         self.publish_catalog()
         self.get_logger().info(f"serving {len(self.problems)} problems")
 

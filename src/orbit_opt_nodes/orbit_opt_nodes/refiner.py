@@ -6,8 +6,9 @@ import time
 
 from rclpy.node import Node
 
-from orbit_opt.strategies import work
-from orbit_opt.trajectory import sample
+from orbit_opt import registry
+from orbit_opt.equinoctial.work import final_evaluator
+from orbit_opt.equinoctial.trajectory import sample
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
@@ -25,10 +26,10 @@ class RefinerNode(Node):
     def on_refine(self, req, resp):
         t0 = time.time()
         p = convert.problem_from_msg(req.problem)
-        r = work.job(req.job or "polish", p, req.parameters)
+        r = registry.job(req.job or "polish", p, req.parameters)
         traj = None
         if r.chi is not None and r.evaluation is not None:
-            traj = convert.trajectory_to_msg(sample(work.final_evaluator(p), r.chi), req.run_id,
+            traj = convert.trajectory_to_msg(sample(final_evaluator(p), r.chi), req.run_id,
                                              p.name, convert.stamp_now(self))
             self.pub.publish(traj)
         convert.fill_job_response(resp, r, run_id=req.run_id, problem=p.name,

@@ -7,7 +7,8 @@ import os
 
 import numpy as np
 
-from orbit_opt import catalogue, plots, scene
+from orbit_opt.equinoctial import cases as equinoctial_cases
+from orbit_opt.views import plots, scene
 
 from . import common, viz
 from .convert import result_to_dict
@@ -89,7 +90,7 @@ def _family_figure(run, path, problem, title) -> bool:
             ft.append((v["tf_s"], v["x7f"]))
     if not fams:
         return False
-    plots.family(path, fams, mt, ft, catalogue.PRINTED_TRANSFERS.get(problem, ()), title)
+    plots.family(path, fams, mt, ft, equinoctial_cases.PRINTED_TRANSFERS.get(problem, ()), title)
     return True
 
 

@@ -3,7 +3,7 @@
 Scale: metres are the ROS unit; 1 m = 1000 km in Earth-centred frames (earth_inertial,
 earth_moon_synodic), 1 m = 1e6 km heliocentric (sun_icrf: 1 AU = 149.6 m). Every namespace
 ends with the scale (e.g. "transfer_powered_1m_per_1000km"), so a viewer shows it.
-Points are the trajectory samples divided by that scale (orbit_opt.scene.arc_polylines, the
+Points are the trajectory samples divided by that scale (orbit_opt.views.scene.arc_polylines, the
 function the report's trajectory figures use as well).
 
 Stamps: every marker header and the Path header carry the TransferResult's stamp (the recorder
@@ -21,8 +21,8 @@ from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker
 
-from orbit_opt import scene
-from orbit_opt.scene import SceneError
+from orbit_opt.views import scene
+from orbit_opt.views.scene import SceneError
 
 from .viz_topics import MARKERS_TOPIC, PATH_TOPIC, QOS, MarkerArray, Path  # noqa: F401
 
@@ -137,7 +137,7 @@ def build(result, problem=None, start_ns: int = 0) -> tuple[MarkerArray, Path]:
 
 
 def plot_items(arr: MarkerArray) -> list[dict]:
-    """A MarkerArray as plain geometry for orbit_opt.plots.markers_top (display units)."""
+    """A MarkerArray as plain geometry for orbit_opt.views.plots.markers_top (display units)."""
     items = []
     for m in arr.markers:
         if m.action != Marker.ADD:

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ballistic
+from orbit_opt.cr3bp import ballistic
 
 
 def _g2t(lv):

@@ -28,7 +28,7 @@ from functools import lru_cache
 import heyoka as hy
 import numpy as np
 
-from .. import jit
+from orbit_opt.propagation import equinoctial_integrators as jit
 
 STATE_NAMES = ["x", "y", "z", "vx", "vy", "vz"]
 PAR_MU = 0

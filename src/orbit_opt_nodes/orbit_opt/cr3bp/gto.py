@@ -34,7 +34,7 @@ tau_h, dv0_km_s, alpha0, delta0), the kick's bounds those of CircularToHaloProbl
 (dv0_bounds_km_s, [-pi, pi], [-pi/2, pi/2]), so the NLP moves the kick with the leg's
 costate gradient (no step-(1) kick search: omega is the no-kick step (1)'s, or the given one;
 the joint (omega, kick) energy search picks a spiral that is a worse start for the leg,
-docs/results/cr3bp-halo-notes.md). x0(chi) = the spiral's state at tau_s from the perigee
+docs/research-log/cr3bp-halo.md). x0(chi) = the spiral's state at tau_s from the perigee
 state plus kick(chi) (spiral.end_state, cached per (kick, tau_s)); d x0 / d kick by central
 differences of that propagation, the mass row independent of the kick.
 """
@@ -46,11 +46,22 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import omega_search, spiral
-from .constants import EARTH_MOON, SystemConstants
-from .leg import Spacecraft
-from .problems import (R_EARTH_KM, CurveToHaloChi, HaloSpec, _arrival_record, _bounds,
-                       _check_spacecraft, _dv0_bounds, _finite, _tau_bounds, _tof_bounds)
+from orbit_opt.cr3bp import omega_search, spiral
+from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants
+from orbit_opt.cr3bp.problem import (
+    R_EARTH_KM,
+    CurveToHaloChi,
+    HaloSpec,
+    check_spacecraft,
+    dv0_interval,
+    finite_number,
+    halo_arrival_record,
+    interval,
+    tau_interval,
+    tof_interval,
+)
+from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
+from orbit_opt.spacecraft import Spacecraft
 
 GEO_RADIUS_KM = 42164.0
 TAU_MAX_TABLE7 = 18.39
@@ -92,7 +103,7 @@ def _spiral(state0, duration, mu, T, c):
 
 
 @lru_cache(maxsize=512)
-def _kicked_x0(rp_lu, ra_lu, omega, mu, T, c, kick_vu, tau_s):
+def kicked_x0(rp_lu, ra_lu, omega, mu, T, c, kick_vu, tau_s):
     """[r, v, m] (7) at tau_s on the spiral from the perigee state plus kick_vu (dv0 L/TU,
     alpha0, delta0), m(0) = 1 (the kick-in-chi mode; no dense output kept)."""
     s0 = spiral.gto_start_state(rp_lu, ra_lu, omega, mu, *kick_vu)
@@ -126,12 +137,12 @@ class GtoToHaloProblem(CurveToHaloChi):
     chi_names: tuple = field(default=("tof", "tau_s", "tau_h"), init=False)
 
     def __post_init__(self):
-        _check_spacecraft(self.spacecraft)
-        h = _finite("perigee_altitude_km", self.perigee_altitude_km)
+        check_spacecraft(self.spacecraft)
+        h = finite_number("perigee_altitude_km", self.perigee_altitude_km)
         if h <= 0:
             raise ValueError(f"perigee_altitude_km must be > 0 km (above the Earth's surface), "
                              f"got {self.perigee_altitude_km!r}")
-        ra = _finite("apogee_radius_km", self.apogee_radius_km)
+        ra = finite_number("apogee_radius_km", self.apogee_radius_km)
         if ra <= R_EARTH_KM:
             raise ValueError(f"apogee_radius_km = {ra} km is inside the Earth "
                              f"(radius {R_EARTH_KM} km)")
@@ -141,10 +152,10 @@ class GtoToHaloProblem(CurveToHaloChi):
         if ra >= self.constants.length_km:
             raise ValueError(f"apogee_radius_km = {ra} km must be below the Earth-Moon distance")
         if self.omega is not None:
-            om = _finite("omega", self.omega)
+            om = finite_number("omega", self.omega)
             if not 0.0 <= om <= 2.0 * math.pi:
                 raise ValueError(f"omega must be in [0, 2 pi] rad, got {om}")
-        tm = _finite("tau_max", self.tau_max)
+        tm = finite_number("tau_max", self.tau_max)
         if tm <= 0:
             raise ValueError(f"tau_max must be > 0 TU, got {tm}")
         if self.T / self.c * tm >= 1.0:
@@ -157,14 +168,14 @@ class GtoToHaloProblem(CurveToHaloChi):
             raise ValueError(f"segments must be an integer in [1, 32], got {self.segments!r}")
         if not isinstance(self.arrival, HaloSpec):
             raise ValueError("arrival must be a HaloSpec")
-        object.__setattr__(self, "tof_days", _tof_bounds(self.tof_days))
-        sb = _bounds("tau_s_bounds", self.tau_s_bounds) or (0.0, tm)
+        object.__setattr__(self, "tof_days", tof_interval(self.tof_days))
+        sb = interval("tau_s_bounds", self.tau_s_bounds) or (0.0, tm)
         if sb[0] < 0 or sb[1] > tm:
             raise ValueError(f"tau_s_bounds must lie in [0, tau_max = {tm}] TU, got {sb}")
         object.__setattr__(self, "tau_s_bounds", sb)
-        object.__setattr__(self, "tau_h_bounds", _tau_bounds("tau_h_bounds", self.tau_h_bounds,
+        object.__setattr__(self, "tau_h_bounds", tau_interval("tau_h_bounds", self.tau_h_bounds,
                                                              self.arrival.orbit(self.constants)))
-        object.__setattr__(self, "dv0_bounds_km_s", _dv0_bounds(self.dv0_bounds_km_s))
+        object.__setattr__(self, "dv0_bounds_km_s", dv0_interval(self.dv0_bounds_km_s))
         if self.dv0_kick is not None:
             object.__setattr__(self, "dv0_kick", self._check_kick(self.dv0_kick))
         if not isinstance(self.dv0_in_chi, (bool, np.bool_)):
@@ -186,7 +197,7 @@ class GtoToHaloProblem(CurveToHaloChi):
             raise ValueError(f"{name} needs the kick switched on (dv0_bounds_km_s upper > 0)")
         if isinstance(k, (str, bytes)) or not hasattr(k, "__len__") or len(k) != 3:
             raise ValueError(f"{name} must be (dv0_km_s, alpha0, delta0), got {k!r}")
-        dv, al, de = (_finite(f"{name}[{j}]", v) for j, v in enumerate(k))
+        dv, al, de = (finite_number(f"{name}[{j}]", v) for j, v in enumerate(k))
         lo, hi = self.dv0_bounds_km_s
         if not lo <= dv <= hi:
             raise ValueError(f"{name}[0] = {dv} km/s outside dv0_bounds_km_s [{lo}, {hi}]")
@@ -199,11 +210,11 @@ class GtoToHaloProblem(CurveToHaloChi):
     # -- units and the spiral ------------------------------------------------------------------
     @property
     def T(self):
-        return self.spacecraft.thrust_internal(self.constants)
+        return self.constants.thrust(self.spacecraft)
 
     @property
     def c(self):
-        return self.spacecraft.exhaust_internal(self.constants)
+        return self.constants.exhaust_velocity(self.spacecraft)
 
     @property
     def rp_lu(self):
@@ -305,7 +316,6 @@ class GtoToHaloProblem(CurveToHaloChi):
         return (-self.constants.mu, 0.0, 0.0)
 
     def leg_solver(self):
-        from .multishoot import MultipleShootingLegSolver
         return MultipleShootingLegSolver(self.spacecraft, self.constants, self.segments)
 
     # -- the parametric problem (CurveToHaloChi: the spiral is the departure curve) ----------
@@ -335,7 +345,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         return (float(dv) * self.km_s_to_vu, float(al), float(de))
 
     def _x0_kicked(self, kick_vu, tau_s):
-        return _kicked_x0(self.rp_lu, self.ra_lu, self.omega_value, self.constants.mu,
+        return kicked_x0(self.rp_lu, self.ra_lu, self.omega_value, self.constants.mu,
                           self.T, self.c, tuple(map(float, kick_vu)), float(tau_s)).copy()
 
     def boundary(self, chi):
@@ -428,7 +438,7 @@ class GtoToHaloProblem(CurveToHaloChi):
                     state_end=list(map(float, self.spiral.state(ts)[:6])))
 
     def arrival_record(self, chi):
-        return _arrival_record(self.arrival, self.halo2, float(chi[2]))
+        return halo_arrival_record(self.arrival, self.halo2, float(chi[2]))
 
     def spec(self):
         return dict(name=self.name, perigee_altitude_km=self.perigee_altitude_km,

@@ -20,7 +20,7 @@ system): tau_h = T_h / 2 is the other crossing. `HaloOrbit.state` accepts any fi
 and reduces it mod T_h.
 
 Table 5's tau_h = 3.33 TU (> T_h = 2.7459 TU) is discussed, with the measurements, in
-docs/results/cr3bp-halo-notes.md. In short:
+docs/research-log/cr3bp-halo.md. In short:
 - It is not another family member: measured L1 halo periods are 1.80-2.79 TU over A_z =
   1000-90 000 km, and below 3.12 TU even when the family is continued to z0 = 382 000 km.
 - It is not a time unit either: T_h >= 3.33 would need a unit <= 309 382 s, and every
@@ -63,8 +63,8 @@ from functools import lru_cache
 import heyoka as hy
 import numpy as np
 
-from . import ballistic
-from .constants import EARTH_MOON, SystemConstants, gamma, libration_point
+from orbit_opt.cr3bp import ballistic
+from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants, gamma, libration_point
 
 HALO_POINTS = ("L1", "L2")
 BRANCHES = ("north", "south")

@@ -29,39 +29,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..indirect.propagate import LegPropagator
-from ..shooting import newton, smoothing
-from .act import act_to_costates
-from .constants import EARTH_MOON, SystemConstants
+from orbit_opt.cr3bp.act import act_to_costates
+from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants
+from orbit_opt.propagation.cartesian import LegPropagator
+from orbit_opt.shooting import newton, smoothing
+from orbit_opt.spacecraft import Spacecraft
 
-G0 = 9.80665
 # Table 10 box for the ACT variables (beta, beta_dot, gamma, gamma_dot, Lambda, Lambda_dot)
 TABLE10_ACT_LOWER = (-0.5, -10.0, -0.5, -10.0, 0.0, -0.1)
 TABLE10_ACT_UPPER = (0.5, 10.0, 0.5, 10.0, 0.1, 0.1)
-
-
-@dataclass(frozen=True)
-class Spacecraft:
-    m0_kg: float
-    thrust_n: float
-    isp_s: float
-    g0_m_s2: float = G0
-
-    def __post_init__(self):
-        for name in ("m0_kg", "thrust_n", "isp_s", "g0_m_s2"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v <= 0:
-                raise ValueError(f"Spacecraft.{name} must be a positive finite number, "
-                                 f"got {v!r}")
-
-    def thrust_internal(self, c: SystemConstants) -> float:
-        """T_max in m0 L / TU^2."""
-        return self.thrust_n / self.m0_kg / c.accel_m_s2
-
-    def exhaust_internal(self, c: SystemConstants) -> float:
-        """c = Isp g0 in L / TU."""
-        return self.isp_s * self.g0_m_s2 / 1000.0 / c.speed_km_s
 
 
 @dataclass(frozen=True)
@@ -120,8 +96,8 @@ class LegSolver:
         self.sc = spacecraft
         self.constants = constants
         self.mu = constants.mu
-        self.T = spacecraft.thrust_internal(constants)
-        self.c = spacecraft.exhaust_internal(constants)
+        self.T = constants.thrust(spacecraft)
+        self.c = constants.exhaust_velocity(spacecraft)
         self.tol = tol
         self.fd_step = fd_step
         self._props = {}
@@ -280,7 +256,13 @@ class LegSolver:
 
     def continuation(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None, done=None):
         """Smoothing continuation p0 -> p_max (p0 2^k, shooting/smoothing); returns
-        (z, p_reached). done(z, p): see smoothing.continue_smoothing.
+        (z, p_reached). done(z, p): see smoothing.continue_smoothing; the steps: walk_steps."""
+        step, on_step = self.walk_steps(x0, xf, tof, z, p0, opts, stages)
+        return smoothing.continue_smoothing(step, z, p0, smoothing.doubling(p0, opts.p_max),
+                                            opts.min_step_ratio, on_step, done, opts.regrow)
+
+    def walk_steps(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
+        """(step, on_step) of the smoothing walk from (z, p0) for smoothing.continue_smoothing.
 
         Each step is damped Newton from the last solution; MINPACK hybrj follows a failed one
         only on a step shorter than opts.hybr_below (otherwise the step is refined first: a
@@ -307,8 +289,7 @@ class LegSolver:
 
         if p0 is not None:
             hist.append((math.log(p0), float(self.propagate(x0, z, tof, "fuel_exp", p0).y[6])))
-        return smoothing.continue_smoothing(step, z, p0, smoothing.doubling(p0, opts.p_max),
-                                            opts.min_step_ratio, on_step, done, opts.regrow)
+        return step, on_step
 
     def to_bang_bang(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
         """Continuation from (z, p0) to the exact bang-bang solution: (bang-bang LegResult,
@@ -322,22 +303,19 @@ class LegSolver:
         converges, bang-bang is solved from the walk's end (converged False if that fails
         too). stages gets ("bang_bang_try", p, False, nan, s) per failed try and
         ("bang_bang", None, converged, m_f, s) at the end (no p: the records' convention)."""
-        tried = {}
-
         def attempt(zp):
             t = time.perf_counter()
             return self.bang_bang(x0, xf, tof, zp), time.perf_counter() - t
 
-        def done(zp, p):
-            if p < opts.bang_bang_from:
-                return False
-            tried[p] = attempt(zp)
-            if not tried[p][0].converged and stages is not None:
-                stages.append(("bang_bang_try", p, False, float("nan"), tried[p][1]))
-            return tried[p][0].converged
+        def failed_try(p, tried):
+            if stages is not None:
+                stages.append(("bang_bang_try", p, False, float("nan"), tried[1]))
 
-        z, p = self.continuation(x0, xf, tof, z, p0, opts, stages, done=done)
-        bb, wall = tried[p] if p in tried else attempt(z)
+        step, on_step = self.walk_steps(x0, xf, tof, z, p0, opts, stages)
+        (bb, wall), z, p = smoothing.walk_to_bang_bang(
+            step, z, p0, smoothing.doubling(p0, opts.p_max), opts.min_step_ratio, attempt,
+            on_step, opts.regrow, opts.bang_bang_from, failed_try,
+            converged=lambda r: r[0].converged)
         if stages is not None:
             stages.append(("bang_bang", None, bb.converged,
                            bb.m_f if bb.converged else float("nan"), wall))

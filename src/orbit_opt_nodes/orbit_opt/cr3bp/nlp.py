@@ -9,7 +9,7 @@ Two modes of ChiEvaluator:
 - law "fuel_exp" at a fixed p: the smoothed extremal family is C-infinity in chi (no arc is
   born or dies), so the NLP can move across the places where a bang-bang arc is born (a rho
   tangency: bang-bang Newton fails there, measured on L1 -> L2, see
-  docs/results/cr3bp-halo-notes.md). Its m_f(chi) gradient is by central differences
+  docs/research-log/cr3bp-halo.md). Its m_f(chi) gradient is by central differences
   (the costate formula would give the gradient of the regularised cost, not of m_f).
 
 Evaluation at a new chi is tracked from the nearest converged point: Newton from the
@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..shooting.family_nlp import Evaluation, maximise
-from ..shooting.tracking import track_line
-from .leg import LegResult, LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import LegResult, LegSolver, RouteOptions
+from orbit_opt.shooting.family_nlp import Evaluation, maximise, recentred
+from orbit_opt.shooting.tracking import track_line
 
 
 @dataclass
@@ -240,26 +240,11 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
     ev.periodic may end up to a period beyond its box (ChiEvaluator.nlp_bounds): callers
     store ev.wrap(chi)."""
     t0 = time.perf_counter()
-    cur = start
-    total_nfev, total_nit, hist = 0, 0, []
-    o = None
-    for _ in range(rounds):
-        o = optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=radius, halvings=halvings)
-        total_nfev += o.nfev
-        total_nit += o.nit
-        hist += o.history
-        s_new, s_old = ev._scaled(o.chi), ev._scaled(cur.chi)
-        moved = np.max(np.abs(s_new - s_old))
-        inside = ev.periodic | ((s_new > 1e-9) & (s_new < 1 - 1e-9))   # a phase has no edge
-        on_edge = np.any((np.abs(np.abs(s_new - s_old) - radius) < 1e-6) & inside)
-        gain = o.res.m_f - cur.m_f
-        cur = Point(np.array(o.chi), o.res)
-        failed = (o.nfev - len(o.history)) / max(o.nfev, 1)
-        out_of_iterations = limit_gain is not None and not o.success and o.nit >= maxiter \
-            and gain >= limit_gain
-        if not (on_edge or out_of_iterations) or moved < 1e-9 or gain < min_gain or \
-                (stop_failed is not None and failed >= stop_failed):
-            break
-    o.nfev, o.nit, o.history = total_nfev, total_nit, hist
+    o = recentred(lambda cur: optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=radius,
+                                       halvings=halvings),
+                  start, scaled=ev._scaled, periodic=ev.periodic, radius=radius, rounds=rounds,
+                  maxiter=maxiter, gain=lambda o, cur: o.res.m_f - cur.m_f,
+                  next_start=lambda o: Point(np.array(o.chi), o.res), min_gain=min_gain,
+                  limit_gain=limit_gain, stop_failed=stop_failed)
     o.wall_s = time.perf_counter() - t0
     return o

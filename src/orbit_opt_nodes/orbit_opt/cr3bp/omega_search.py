@@ -20,7 +20,7 @@ then bounded Powell polishes of all the variables (omega within +-polish_halfwid
 re-centred while it ends on that box's edge) from the best point and from each seed. After
 ~60 revolutions the end energy is set by where the lunar encounters fall, so the landscape
 is extremely rugged and the result depends on the budget and the seed (measured,
-docs/results/cr3bp-halo-notes.md): it is the best point this budget found, not a certified
+docs/research-log/cr3bp-halo.md): it is the best point this budget found, not a certified
 global maximum.
 """
 from __future__ import annotations
@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from ..de import DifferentialEvolution
-from . import spiral
+from orbit_opt.cr3bp import spiral
+from orbit_opt.search.de import DifferentialEvolution
 
 TWO_PI = 2.0 * math.pi
 

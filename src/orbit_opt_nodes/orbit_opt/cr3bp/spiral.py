@@ -29,9 +29,9 @@ from functools import lru_cache
 import heyoka as hy
 import numpy as np
 
-from .. import jit
-from ..dynamics import cartesian
-from . import ballistic
+from orbit_opt.cr3bp import ballistic
+from orbit_opt.dynamics import cartesian
+from orbit_opt.propagation import equinoctial_integrators as jit
 
 N_STATE = 7
 # 18.39 TU from a 400-km perigee is ~60 revolutions; ~12 000 Taylor steps at tol 1e-15

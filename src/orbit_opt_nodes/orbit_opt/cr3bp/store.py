@@ -17,8 +17,7 @@ import os
 
 import numpy as np
 
-SOLUTIONS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                             "solutions")
+from orbit_opt.solutions import SOLUTIONS_DIR
 
 
 def solution_path(case: str) -> str:

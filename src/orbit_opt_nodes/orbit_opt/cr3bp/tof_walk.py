@@ -7,7 +7,7 @@ TOF toward the problem's upper bound in equal steps (each a Newton solve of the 
 from the last one), and the fuel start is tried after each step; the first that converges
 wins, at its TOF. Measured on the circular case's failing DE candidates (seeds 3, 4, 6, 7, two
 each): 3 of 8 flew, at TOF 10.70-11.17 TU; 0 of 8 fly at their own chi
-(docs/results/cr3bp-halo-notes.md, "Fuel start along TOF").
+(docs/research-log/cr3bp-halo.md#fuel-start-along-tof-routes-before-restarts-and-the-nlps-iteration-limit-2026-12-15-third-session).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .leg import LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
 
 
 @dataclass

@@ -21,17 +21,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.stats import qmc
 
-from .act import act_to_costates
-from .leg import LegResult, LegSolver, RouteOptions
-from .nlp import ChiEvaluator, Point, optimise_tr
-from . import tof_walk
+from orbit_opt.cr3bp import tof_walk
+from orbit_opt.cr3bp.act import act_to_costates
+from orbit_opt.cr3bp.leg import LegResult, LegSolver, RouteOptions
+from orbit_opt.cr3bp.nlp import ChiEvaluator, Point, optimise_tr
 
 
 @dataclass(frozen=True)
 class PipelineOptions:
     n_global: int = 64               # Sobol points (a power of 2 is balanced)
     energy_starts: int = 4           # ACT starts per point in the global stage
-    smooth_nlp: bool = False         # stage 3 (slow: see docs/results/cr3bp-halo-notes.md)
+    smooth_nlp: bool = False         # stage 3 (slow: see docs/research-log/cr3bp-halo.md)
     bb_radius: float = 0.005         # trust box (scaled chi) of the bang-bang NLP
     top_k: int = 3
     p_nlp: float = 64.0

@@ -4,8 +4,8 @@
   small_bodies.state      asteroids from Keplerian elements (small_bodies.json, sources named)
   body_state(name, t)     either, by name
 """
-from .de421 import MU_SUN_KM3_S2, EpochOutOfRange, planet_state  # noqa: F401
-from . import small_bodies
+from orbit_opt.ephemeris import small_bodies
+from orbit_opt.ephemeris.de421 import MU_SUN_KM3_S2, EpochOutOfRange, planet_state  # noqa: F401
 
 
 def body_state(name: str, t_mjd2000: float):

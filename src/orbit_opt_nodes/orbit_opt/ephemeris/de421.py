@@ -23,8 +23,8 @@ import threading
 
 import numpy as np
 
-MJD2000_JD = 2451544.5
-DAY_S = 86400.0
+from orbit_opt.constants import DAY_S, MJD2000_JD
+
 MU_SUN_KM3_S2 = 132712440040.9446   # DE421 GMS with its AU, see module docstring
 
 _BODIES = {"mercury": "mercury", "venus": "venus", "earth": "earth", "emb": "earthmoon",
@@ -40,7 +40,7 @@ class DE421:
     """Chebyshev evaluation of DE421 with two derivatives (thread-safe lazy loading)."""
 
     def __init__(self):
-        import de421
+        import de421  # lazy: opening the 17 MB kernel waits for the first state asked
         from jplephem.ephem import Ephemeris
         self._eph = Ephemeris(de421)
         self.emrat = float(self._eph.EMRAT)

@@ -17,11 +17,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from .de421 import EpochOutOfRange
+from orbit_opt.constants import AU_KM, DAY_S, MJD2000_JD
+from orbit_opt.ephemeris.de421 import EpochOutOfRange
 
-MJD2000_JD = 2451544.5
-AU_KM = 149597870.7
-DAY_S = 86400.0
 # Two-body propagation of osculating elements is meaningless a century away from their epoch
 MAX_PROPAGATION_DAYS = 100 * 365.25
 _PATH = os.path.join(os.path.dirname(__file__), "small_bodies.json")

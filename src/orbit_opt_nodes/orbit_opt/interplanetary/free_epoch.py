@@ -18,17 +18,22 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import spearmanr
 
-from ..ephemeris import body_state
-from ..indirect.route import LegSolution, RouteOptions, energy_mass, energy_solve, solve_leg
-from .problem import InterplanetaryProblem
-
-DAY_S = 86400.0
+from orbit_opt.constants import DAY_S
+from orbit_opt.ephemeris import body_state
+from orbit_opt.interplanetary.leg_route import (
+    LegSolution,
+    RouteOptions,
+    energy_mass,
+    energy_solve,
+    solve_leg,
+)
+from orbit_opt.interplanetary.problem import InterplanetaryProblem
 
 
 @dataclass
@@ -56,7 +61,7 @@ def epoch_gradient(problem: InterplanetaryProblem, t0: float, tof: float,
 
 class EpochEvaluator:
     """m_f(t0, TOF) with gradients, tracking the family: each solve warm-starts from the
-    last converged one (p001-notes: tracking converges where restarts from scratch stall)."""
+    last converged one (docs/model-facts.md#continuation-traps: tracking converges where restarts from scratch stall)."""
 
     def __init__(self, problem: InterplanetaryProblem, opts: RouteOptions = RouteOptions()):
         self.problem = problem
@@ -154,7 +159,7 @@ class RankingReport:
 def cheap_models(problem: InterplanetaryProblem, t0_values, tof_values,
                  opts: RouteOptions = RouteOptions()) -> RankingReport:
     """Energy-optimal m_f against the fuel-optimal m_f over a grid of chi (each fuel point
-    warm-started along a TOF column: tracking, as p001-notes advises)."""
+    warm-started along a TOF column: tracking, as docs/model-facts.md#continuation-traps advises)."""
     grid, e_mf, f_mf = [], [], []
     we = wf = 0.0
     for t0 in t0_values:

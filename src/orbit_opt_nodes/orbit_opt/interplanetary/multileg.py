@@ -30,18 +30,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..ephemeris import body_state
-from ..indirect.chain_route import ChainSolution, solve_chain
-from ..indirect.multishoot import ChainNode, ChainProblem
-from ..indirect.route import RouteOptions
-from ..shooting import family_nlp
-from ..shooting.tracking import track_line
-from . import segments
-from .guess import interpolate_states
-from .problem import InterplanetaryProblem
-
-DAY_S = 86400.0
-
+from orbit_opt.constants import DAY_S
+from orbit_opt.ephemeris import body_state
+from orbit_opt.interplanetary import segments
+from orbit_opt.interplanetary.chain_route import ChainSolution, solve_chain
+from orbit_opt.interplanetary.chain_shooting import ChainNode, ChainProblem, MultiShooter
+from orbit_opt.interplanetary.guess import interpolate_states
+from orbit_opt.interplanetary.leg_route import RouteOptions
+from orbit_opt.interplanetary.problem import InterplanetaryProblem
+from orbit_opt.shooting import family_nlp
+from orbit_opt.shooting.tracking import track_line
 
 # --- chi ----------------------------------------------------------------------------------------
 
@@ -224,13 +222,21 @@ def costate_time_gradient(pb: InterplanetaryProblem, chi, sol: ChainSolution,
     return g
 
 
+DIRECTION_WALK_HALVINGS = 4   # direction_check's retry: rotation steps down to angle / 16
+
+
 def direction_check(pb: InterplanetaryProblem, chi, sol: ChainSolution, angle: float = 0.005,
                     opts: RouteOptions = RouteOptions()) -> list:
     """m_f with the departure v_inf direction frozen at u rotated by +-angle [rad] about two
     axes normal to u (warm-started re-solves): all below sol.m_f_kg means the transversality
-    direction found is a local maximum over the sphere (second-order check)."""
-    from dataclasses import replace as _replace
-    from ..indirect.multishoot import MultiShooter
+    direction found is a local maximum over the sphere (second-order check).
+
+    A rotated solve from sol's unknowns that does not converge is retried by walking the
+    rotation from 0 to angle (_rotation_walk); NaN only for a rotation that walk does not
+    reach either. (Earth-Apophis-Earth at the paper's chi, measured on an AVX2 host: one
+    5 mrad rotation starts at |F| = 6.3e-3, hybr's first step overshoots to |F| = 0.16 where
+    leg 0's 0.15 TU thrust arc vanishes, and hybr (60) + LM (30 iterations) end at
+    |F| = 4.5e-6; a restart from that point converges in 44 evaluations.)"""
     if sol.law != "bang_bang":
         raise ValueError("direction_check needs a bang-bang solution")
     cp = chain_problem(pb, chi)
@@ -241,20 +247,58 @@ def direction_check(pb: InterplanetaryProblem, chi, sol: ChainSolution, angle: f
     a = np.cross(u, [0.0, 0.0, 1.0])
     a /= np.linalg.norm(a)
     b = np.cross(u, a)
+
+    def shooter(axis, sgn, ang):
+        ud = math.cos(ang) * u + math.sin(sgn * ang) * axis
+        cpd = replace(cp, nodes=(replace(cp.nodes[0], vinf_direction=tuple(ud)),)
+                       + cp.nodes[1:])
+        return MultiShooter(cpd, sol.law)
+
     out = []
     for axis in (a, b):
         for sgn in (1.0, -1.0):
-            ud = math.cos(angle) * u + math.sin(sgn * angle) * axis
-            cpd = _replace(cp, nodes=(_replace(cp.nodes[0], vinf_direction=tuple(ud)),)
-                           + cp.nodes[1:])
             ms0 = MultiShooter(cp, sol.law)
-            msd = MultiShooter(cpd, sol.law)
+            msd = shooter(axis, sgn, angle)
             vals = ms0.unpack(sol.z)
             y0 = ms0.start_state(0, sol.z)
             vals[0] = msd.departure_block(y0[7:10], y0[10:13], y0[13])
-            r = msd.solve(msd.pack(vals))
-            out.append(msd.m_f(r) if r.converged else math.nan)
+            z0 = msd.pack(vals)
+            r = msd.solve(z0)
+            if not r.converged:
+                m_f = _rotation_walk(lambda ang: shooter(axis, sgn, ang), z0, angle, r.z)
+            else:
+                m_f = msd.m_f(r)
+            out.append(m_f)
     return out
+
+
+def _rotation_walk(shooter, z0, angle: float, z_failed) -> float:
+    """m_f [kg] at the rotation `angle` after the direct solve from z0 (sol's unknowns, the
+    solution at rotation 0) failed and stopped at z_failed: every solve is hybr + LM
+    (MultiShooter.solve) and, if that does not converge, once more from its last iterate
+    (a fresh Jacobian and trust region); first at `angle` from z_failed, then walking the
+    angle from 0 (shooting.tracking.track_line, steps halved down to
+    2^-DIRECTION_WALK_HALVINGS of it), each step warm-started from the last converged one.
+    NaN if the walk does not reach `angle`."""
+    def solve(ms, z):
+        r = ms.solve(z)
+        if not r.converged:
+            r = ms.solve(r.z)
+        return r
+
+    ms = shooter(angle)
+    r = solve(ms, z_failed)
+    if r.converged:
+        return ms.m_f(r)
+
+    def step(c, prev):
+        ms = shooter(float(c[0]))
+        r = solve(ms, prev[0])
+        return (r.z, ms.m_f(r)) if r.converged else None
+
+    t = track_line(np.zeros(1), (np.asarray(z0, float), math.nan), np.array([angle]), step,
+                   halvings=DIRECTION_WALK_HALVINGS)
+    return t.state[1] if t.reached else math.nan
 
 
 MAX_SEGMENT_DAYS = 200.0    # segments.py: legs cut into pieces of at most this [days]

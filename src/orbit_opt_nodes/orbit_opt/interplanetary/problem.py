@@ -13,12 +13,15 @@ give a JSON-able round trip; every validation error names the offending field.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..ephemeris import MU_SUN_KM3_S2, body_state, de421, small_bodies
-from ..indirect.shooting import LegProblem
+from orbit_opt.constants import DAY_S
+from orbit_opt.ephemeris import MU_SUN_KM3_S2, body_state, de421, small_bodies
+from orbit_opt.errors import ProblemError
+from orbit_opt.interplanetary.leg_shooting import LegProblem
+from orbit_opt.spacecraft import Spacecraft
 
 NODE_TYPES = ("departure", "free_point", "flyby", "rendezvous", "gravity_assist", "arrival")
 FINAL_NODE_TYPES = ("rendezvous", "arrival", "flyby")
@@ -30,10 +33,6 @@ BODY_MU_KM3_S2 = {"mercury": 22032.09, "venus": 324858.59, "earth": 398600.436,
 
 def body_known(name: str) -> bool:
     return isinstance(name, str) and (name.lower() in de421._BODIES or small_bodies.known(name))
-
-
-class ProblemError(ValueError):
-    """Invalid problem data; the message names the offending field."""
 
 
 def _positive(name, v):
@@ -48,18 +47,6 @@ def _interval(name, b):
         raise ProblemError(f"{name} must be a (low, high) pair, got {b!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
         raise ProblemError(f"{name} must satisfy low <= high (finite), got {b!r}")
-
-
-@dataclass(frozen=True)
-class Spacecraft:
-    m0_kg: float
-    thrust_n: float
-    isp_s: float
-    g0_m_s2: float = 9.80665
-
-    def __post_init__(self):
-        for n in ("m0_kg", "thrust_n", "isp_s", "g0_m_s2"):
-            _positive(f"spacecraft.{n}", getattr(self, n))
 
 
 @dataclass(frozen=True)
@@ -220,7 +207,7 @@ class InterplanetaryProblem:
         r0, v0, _ = body_state(dep.body, t0_mjd2000)
         rf, vf, _ = body_state(arr.body, t0_mjd2000 + tof_days)
         sc = self.spacecraft
-        return LegProblem(tuple(r0), tuple(v0), tuple(rf), tuple(vf), tof_days * 86400.0,
+        return LegProblem(tuple(r0), tuple(v0), tuple(rf), tuple(vf), tof_days * DAY_S,
                           sc.m0_kg, sc.thrust_n, sc.isp_s, self.mu_sun_km3_s2, sc.g0_m_s2,
                           dep.vinf_km_s, dep.vinf_direction, tol=self.integration_tol)
 
@@ -273,7 +260,6 @@ class InterplanetaryProblem:
                    m_f_bounds_kg=mfb, **kw)
 
     def with_spacecraft(self, **kw) -> "InterplanetaryProblem":
-        from dataclasses import replace
         return replace(self, spacecraft=replace(self.spacecraft, **kw))
 
 
@@ -286,9 +272,3 @@ def earth_mars() -> InterplanetaryProblem:
         t0_bounds_mjd2000=(4000.0, 4300.0), tof_bounds_days=((200.0, 500.0),),
         m_f_bounds_kg=(500.0, 1500.0),
         notes="Paper: energy 4265.75 -> 4719.02 (1287 kg); fuel 4260.62 -> 4735.1, 1295.04 kg")
-
-
-def builtin_p001() -> list:
-    """The paper 001 two-body problems (defined in catalogue.py; re-exported here)."""
-    from .catalogue import builtin_p001 as _builtin
-    return _builtin()

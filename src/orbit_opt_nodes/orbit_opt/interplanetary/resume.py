@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..indirect.chain_route import ChainSolution, solve_chain
-from ..indirect.multishoot import MultiShooter
-from ..indirect.route import RouteOptions
-from . import multileg, segments
-from .problem import InterplanetaryProblem
+from orbit_opt.interplanetary import multileg, segments
+from orbit_opt.interplanetary.chain_route import ChainSolution, solve_chain
+from orbit_opt.interplanetary.chain_shooting import MultiShooter
+from orbit_opt.interplanetary.leg_route import RouteOptions
+from orbit_opt.interplanetary.problem import InterplanetaryProblem
 
 
 def record_chi(pb: InterplanetaryProblem, rec: dict) -> np.ndarray:

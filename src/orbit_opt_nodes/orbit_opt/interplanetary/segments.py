@@ -26,10 +26,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..indirect.chain_route import ChainSolution
-from ..indirect.multishoot import ChainNode, ChainProblem, MultiShooter
-
-DAY_S = 86400.0
+from orbit_opt.interplanetary.chain_route import ChainSolution
+from orbit_opt.interplanetary.chain_shooting import ChainNode, ChainProblem, MultiShooter
 
 
 def segment_counts(tof_upper_days, max_segment_days: float | None) -> tuple:

@@ -13,6 +13,10 @@ y * scale (offset None: chi = y * scale). Around it:
 - the best converged feasible point seen (optionally seeded with the start) is returned when
   SLSQP stopped on a failed point or ran out of budget, and, with keep="if_not_worse", also
   when the final point is worse than it (keep="final": the final point whenever it converged).
+
+`recentred` runs such a maximisation in rounds, each in a trust box around the last round's
+end, re-centred while a round ends on its box edge (or ran out of iterations while still
+gaining), for families too nonlinear in chi for long tracked steps.
 """
 from __future__ import annotations
 
@@ -162,3 +166,40 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
     return FamilyOptimum(np.array(x, float), float(e.value), e.gradient, e.payload, nit,
                          len(cache), time.perf_counter() - t_start, message, success, stopped,
                          use_best, history)
+
+
+def recentred(run_round: Callable, start, *, scaled: Callable, periodic, radius: float,
+              rounds: int, maxiter: int, gain: Callable, next_start: Callable,
+              min_gain: float = 1e-9, limit_gain: float | None = 1e-4,
+              stop_failed: float | None = None):
+    """The last round's result after up to `rounds` rounds of run_round(start) -> r (with
+    r.chi, r.nfev, r.nit, r.history, r.success), each in a box of half-width `radius` in
+    scaled chi (scaled(chi) in [0, 1]; `periodic`: a mask of components without an edge).
+
+    A new round starts from next_start(r) while the round ended on its box edge, or, with
+    limit_gain not None, on its iteration limit (maxiter) inside the box having gained
+    (gain(r, start) in the value's units) at least limit_gain. It stops when the round moved
+    less than 1e-9, gained less than min_gain, or (stop_failed) had at least that fraction of
+    failed evaluations. r.nfev, r.nit and r.history are replaced by the totals of all rounds."""
+    cur = start
+    total_nfev, total_nit, hist = 0, 0, []
+    r = None
+    for _ in range(rounds):
+        r = run_round(cur)
+        total_nfev += r.nfev
+        total_nit += r.nit
+        hist += r.history
+        s_new, s_old = scaled(r.chi), scaled(cur.chi)
+        moved = np.max(np.abs(s_new - s_old))
+        inside = periodic | ((s_new > 1e-9) & (s_new < 1 - 1e-9))   # a phase has no edge
+        on_edge = np.any((np.abs(np.abs(s_new - s_old) - radius) < 1e-6) & inside)
+        g = gain(r, cur)
+        cur = next_start(r)
+        failed = (r.nfev - len(r.history)) / max(r.nfev, 1)
+        out_of_iterations = limit_gain is not None and not r.success and r.nit >= maxiter \
+            and g >= limit_gain
+        if not (on_edge or out_of_iterations) or moved < 1e-9 or g < min_gain or \
+                (stop_failed is not None and failed >= stop_failed):
+            break
+    r.nfev, r.nit, r.history = total_nfev, total_nit, hist
+    return r

@@ -10,7 +10,7 @@ returns a large F, so a line search backs off).
   MINPACK needs J only at the start and on restarts (rank-1 updates in between); scipy's
   `root(jac=True)` would compute the n-column difference Jacobian at every F evaluation.
   The iterates are the same, the propagations ~4x fewer (measured on the CR3BP L1 -> L2
-  energy rows, docs/results/cr3bp-halo-notes.md).
+  energy rows, docs/research-log/cr3bp-halo.md).
 - `damped`: Newton with a fresh Jacobian every iteration and a backtracking line search on
   |F| (fast and reliable near a solution, also across the kinks of a bang-bang residual).
 """

@@ -4,7 +4,7 @@ shared by every shooter (two-body leg, two-body chain, CR3BP leg).
 - `fuel_starts`: the fuel start k [lambda_r, lambda_v]_energy with lambda_m0 from a few
   values and k around k0 = (1 - lambda_m0) / (c T_max) (internal units, m0 = 1): on a thrust
   arc of the energy solution |lambda_v| = |a_c| ~ T_max / m, and the fuel switching function
-  rho = 0 needs |lambda_v| = (1 - lambda_m) m / c (the "Generality" trap of p001-notes: the
+  rho = 0 needs |lambda_v| = (1 - lambda_m) m / c (docs/model-facts.md#fuel-start-generality: the
   energy costates as they are fit only some spacecraft). Ranked by the residual at the first
   smoothing parameter.
 - `first_converged`: Newton on the best few ranked starts.
@@ -14,6 +14,9 @@ shared by every shooter (two-body leg, two-body chain, CR3BP leg).
   to a ratio floor, and the walk ends at the highest p that converged (the bang-bang solve
   starts there), or earlier at a target where the caller's `done` says so (e.g. the
   bang-bang problem already converges from it).
+- `walk_to_bang_bang`: the walk, then the exact bang-bang solve from the smoothed solution:
+  at the walk's end, or already at every target p >= bang_bang_from (the first that
+  converges ends the walk).
 - `jumped`: the rate test a walk uses to refuse a step that left its family.
 """
 from __future__ import annotations
@@ -99,6 +102,31 @@ def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step
         if done is not None and done(z, p_done):
             break
     return z, p_done
+
+
+def walk_to_bang_bang(step, z, p_done, schedule, min_step_ratio: float, solve_bang_bang,
+                      on_step=None, regrow: float | None = None,
+                      bang_bang_from: float = math.inf, on_failed_try=None,
+                      converged=lambda r: r.converged):
+    """(bang-bang result, the smoothed z it was solved from, that z's p).
+
+    The walk is continue_smoothing(step, z, p_done, schedule, min_step_ratio, on_step, done,
+    regrow); at every target p >= bang_bang_from, done tries solve_bang_bang(z) (a result r
+    with converged(r)), and the first that converges ends the walk (on_failed_try(p, r) after
+    each that does not). The walk's end is solved unless its p was tried already. With
+    bang_bang_from = inf (the default) bang-bang is solved once, from the walk's end."""
+    tried = {}
+
+    def done(zp, p):
+        if p < bang_bang_from:
+            return False
+        tried[p] = solve_bang_bang(zp)
+        if not converged(tried[p]) and on_failed_try is not None:
+            on_failed_try(p, tried[p])
+        return converged(tried[p])
+
+    z, p = continue_smoothing(step, z, p_done, schedule, min_step_ratio, on_step, done, regrow)
+    return (tried[p] if p in tried else solve_bang_bang(z)), z, p
 
 
 def jumped(history, log_p: float, value: float, factor: float, floor: float = 1e-7) -> bool:

@@ -11,12 +11,13 @@
 """
 from __future__ import annotations
 
-from ..problems import Problem
-from .base import Cancelled, JobResult, LocalPipeline, Outcome, Pipeline
-from .continuation import ContinuationStrategy
-from .ihm import IHMStrategy
-from .multistep import ROUTES as _ROUTES
-from .multistep import MultiStepStrategy
+from orbit_opt.equinoctial.problem import Problem
+from orbit_opt.kinds import JobResult
+from orbit_opt.registry import ROUTES as _ROUTES
+from orbit_opt.strategies.base import Cancelled, LocalPipeline, Outcome, Pipeline
+from orbit_opt.strategies.continuation import ContinuationStrategy
+from orbit_opt.strategies.ihm import IHMStrategy
+from orbit_opt.strategies.multistep import MultiStepStrategy
 
 MULTISTEP_DYNAMICS = tuple(_ROUTES)
 

@@ -14,21 +14,11 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from orbit_opt import registry
+
 
 class Cancelled(Exception):
     """The run was cancelled while a strategy waited on the pipeline."""
-
-
-@dataclass
-class JobResult:
-    """What a job (see work.JOB_KINDS) returns: a chi with its evaluation, if any, and named
-    outputs (e.g. a family's summary)."""
-    chi: np.ndarray | None
-    evaluation: object | None          # cost.Evaluation
-    values: dict = field(default_factory=dict)
-    note: str = ""
-    record: dict | None = None         # a stored-solution record (paper 001 problems)
-
 
 @dataclass
 class Outcome:
@@ -43,13 +33,12 @@ class Outcome:
     residual_names: list = field(default_factory=list)
     record: dict | None = None         # paper 001: the stored-solution keys of the result
 
-
 class Pipeline(Protocol):
     def evaluate(self, kind: str, rows: np.ndarray, generation: int = 0) -> np.ndarray:
-        """Rows of a kind in work.ROW_KINDS -> (n, k) outputs; each row independent."""
+        """Rows of a kind in registry.ROW_KINDS -> (n, k) outputs; each row independent."""
 
     def jobs(self, kind: str, payloads: list, accept: Callable | None = None) -> list:
-        """Jobs of a kind in work.JOB_KINDS, run in parallel; results in order. With accept,
+        """Jobs of a kind in registry.JOB_KINDS, run in parallel; results in order. With accept,
         the jobs after the first accepted result in list order are dropped (None), the same
         whatever the number of evaluators."""
 
@@ -71,15 +60,13 @@ class Pipeline(Protocol):
     def log(self, msg: str) -> None:
         ...
 
-
 class LocalPipeline:
-    """Everything in this process: rows and jobs through work.rows / work.job."""
+    """Everything in this process: rows and jobs through registry.rows / registry.job."""
 
     def __init__(self, problem, on_generation: Callable | None = None,
                  on_progress: Callable | None = None, should_stop: Callable | None = None,
                  log: Callable | None = None):
-        from . import work
-        self._work = work
+        self._work = registry
         self.problem = problem
         self._on_gen = on_generation or (lambda restart, gen: None)
         self._on_progress = on_progress or (lambda *a, **k: None)

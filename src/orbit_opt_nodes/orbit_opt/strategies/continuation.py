@@ -18,32 +18,27 @@ so the result does not depend on how many evaluators share the work.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .. import mintime
-from ..cost import TransferEvaluator
-from ..problems import Problem
-from ..trajectory import sample
-from .base import Cancelled, JobResult, Outcome, Pipeline
-from .work import MINTIME_SOLVE_OUT
-
-FAMILY_OUT = ["points", "free_time", "tf_s", "x7f", "J_mod", "best_window_tf_s",
-              "best_window_x7f", "best_window_H"]
-
+from orbit_opt.equinoctial import min_time as mintime
+from orbit_opt.equinoctial.cost import TransferEvaluator
+from orbit_opt.equinoctial.problem import Problem
+from orbit_opt.equinoctial.trajectory import sample
+from orbit_opt.equinoctial.work import MINTIME_SOLVE_OUT
+from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 
 # The multistart samples whole transfers at random: fine for a few to a few tens of
 # revolutions (1000 N: ~2, 100 N: ~22); at 10 N (~220) each LM solve is minutes long and the
 # random starts do not converge (measured: bench/mintime.py needs target continuation there).
 MAX_MULTISTART_REVOLUTIONS = 60
 
-
 def revolutions_in_window(problem: Problem) -> float:
     """Revolutions of the initial orbit in the multistart's longest t_f."""
-    import math
     a = problem.initial_orbit.a_km
     period_s = 2.0 * math.pi * math.sqrt(a ** 3 / problem.mu_km3_s2)
     return mintime.min_time_window_s(problem)[1] / period_s
-
 
 class _Point:
     def __init__(self, row):
@@ -51,66 +46,6 @@ class _Point:
         self.z = np.asarray(row[:7], float)
         self.residual_norm, self.lambda0 = d["residual_norm"], d["lambda0"]
         self.tf_s, self.x6_0, self.x7f = d["tf_s"], d["x6_0_rad"], d["x7f"]
-
-
-def family_window(problem: Problem, t_min_s: float) -> Problem:
-    """The family starts just above the min-time t_f, usually below the problem's window."""
-    lo = min(problem.lower[7], 0.9 * t_min_s)
-    return problem.with_overrides([f"bounds.tf_s=[{lo!r}, {problem.upper[7]!r}]"])
-
-
-def family_job(problem: Problem, z, on_progress) -> JobResult:
-    """Trace the min-fuel family from the min-time extremal z and solve its free-time end."""
-    sh = mintime.MinTimeShooting(problem)
-    pt = sh.point(np.asarray(z, float))
-    fam_problem = family_window(problem, pt.tf_s)
-    lo, hi = problem.lower[7], problem.upper[7]
-    best = {"x7f": -np.inf}
-    n = [0]
-
-    def on(tf, q):
-        e = q.evaluation
-        n[0] += 1
-        # e is the event-based re-propagation of the structured point; where it does not
-        # reproduce it (a guard, a grazing switch missed: x7f 0.97 on a 1000 N family) its x7f
-        # and H say nothing about the family point. A reproduced fixed-time extremal meets
-        # psi = 0 and the transversality (all residuals but the H term) to ~1e-10.
-        ok = int(e.status) == 0 and bool(np.all(np.abs(e.residuals[:-1]) < 1e-6))
-        on_progress("family", n[0], {"tf_s": tf, "x7f": e.x7f, "H": e.h_f,
-                                     "switches": float(q.n_switch),
-                                     "residual_norm": q.residual_norm, "event_ok": float(ok)})
-        if ok and lo <= tf <= hi and np.isfinite(e.x7f) and e.x7f > best["x7f"]:
-            best.update(x7f=e.x7f, tf_s=tf, H=e.h_f, chi=q.chi.copy())
-
-    pts, why = mintime.min_fuel_family(fam_problem, pt, on_point=on,
-                                       max_points=problem.continuation.max_family_points)
-    values = {"points": float(len(pts)), "free_time": 0.0, "start_tf_s": pt.tf_s}
-    if "chi" in best:
-        values.update(best_window_tf_s=best["tf_s"], best_window_x7f=best["x7f"],
-                      best_window_H=best["H"])
-    note = f"family: {len(pts)} points, {why}"
-    if pts and why.startswith("H -> 0"):
-        tf_end, q_end = pts[-1]
-        ft = mintime.free_time_from(problem, tf_end, q_end.u)
-        chi = ft.chi.copy()
-        chi[6] = (chi[6] + np.pi) % (2 * np.pi) - np.pi
-        e = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance).evaluate(chi)
-        ok = (ft.violation is None and e.j_mod <= problem.refinement.accept_j_mod
-              and lo <= e.tf_s <= hi)
-        on_progress("free_time", 1, {"tf_s": e.tf_s, "x7f": e.x7f, "J_mod": e.j_mod,
-                                     "powered_arcs": float(e.powered_arcs),
-                                     "verified": float(ok)})
-        values.update(free_time=float(ok), tf_s=e.tf_s, x7f=e.x7f, J_mod=e.j_mod)
-        note += (f"; free-time extremal x7f {e.x7f:.5f} at t_f {e.tf_s:.1f} s, J_mod "
-                 f"{e.j_mod:.1e}" + ("" if ok else " (rejected: outside the window, wrong-sign "
-                                     "S or J_mod above refinement.accept_j_mod)"))
-        if ok:
-            return JobResult(chi, e, values, note)
-    if "chi" in best:
-        e = TransferEvaluator(problem, tol=problem.refinement.integration_tolerance).evaluate(best["chi"])
-        return JobResult(best["chi"], e, values, note)
-    return JobResult(None, None, values, note)
-
 
 class ContinuationStrategy:
     name = "continuation"

@@ -2,18 +2,18 @@
 
 DE/best/1/exp over chi with J_mod evaluated on the evaluators (row kind j_mod), polishing of
 distinct candidates as jobs on the evaluators (job kind polish), an archive of verified
-extremals, and the refiner node's final polish of the best (orbit_opt.solve.Campaign).
+extremals, and the refiner node's final polish of the best (orbit_opt.equinoctial.campaign.Campaign).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..problems import Problem
-from ..refine import Refiner, RefineResult
-from ..solve import Campaign
-from ..trajectory import sample
-from .base import Cancelled, Outcome, Pipeline
-from .work import final_evaluator
+from orbit_opt.equinoctial.campaign import Campaign
+from orbit_opt.equinoctial.problem import Problem
+from orbit_opt.equinoctial.refine import Refiner, RefineResult
+from orbit_opt.equinoctial.trajectory import sample
+from orbit_opt.equinoctial.work import final_evaluator
+from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 
 
 class IHMStrategy:

@@ -2,7 +2,7 @@
 
 1. Global first stage: DE/best/1/exp over chi within the problem's bounds, each row judged on
    the evaluators by a cheap model, the energy-optimal m_f (row kind of the dynamics).
-   Two-body (p001_energy): chi = (t0 [MJD2000], TOF [d]); one Newton solve from zero
+   Two-body (two_body_energy): chi = (t0 [MJD2000], TOF [d]); one Newton solve from zero
    costates, ~0.1-0.3 s; on Earth-Mars it ranks chi like the fuel-optimal m_f, Spearman
    0.905 on a 4 x 4 grid, best point ranked first. CR3BP (cr3bp_energy): chi = (TOF, phases
    / angles) in internal units; each row carries the energy costates of the nearest row
@@ -21,88 +21,20 @@ their input alone.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable
-
 import numpy as np
 
-from ..de import DifferentialEvolution
-from .base import Cancelled, Outcome, Pipeline
+from orbit_opt.kinds import Route
+from orbit_opt.registry import ROUTES
+from orbit_opt.search.de import DifferentialEvolution
+from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 
 FAILED_COST = 1.0   # any converged row costs -m_f < 0
+
 WARM_CHUNK = 8      # rows per evaluate call when rows carry warm starts (the audit re-checks
-                    # up to 3 rows of each call: bigger chunks cost less of it, but with 16
-                    # the L1 -> L2 seed-1 run found no low-utilisation row)
-
-
-@dataclass(frozen=True)
-class Route:
-    """What multistep needs of a dynamics: its row and job kinds (work.py), the chi box and
-    names, the independent record check, and the warm-start columns (0: rows are chi only;
-    w: rows are chi + w warm values taken from outputs [2:2+w] of the nearest solved row, and
-    a candidate's job gets chi + its own row's outputs [2:2+w]). Row outputs start with
-    [energy m_f kg, converged 0/1]."""
-    row_kind: str
-    job_kind: str
-    bounds: Callable        # problem -> (lower, upper)
-    chi_names: Callable     # problem -> [str]
-    check: Callable         # record -> [reason] ([] = accepted)
-    warm: int = 0
-    warm_rows: int = 1      # warm starts per row: from the warm_rows nearest solved rows
-    costs: Callable | None = None   # (problem, outputs) -> DE costs; default -out[:, 0]
-    # when no candidate's route converges, the DE starts again from another seed, up to
-    # search.restarts times (False: never; the dynamics' search settings have no restarts)
-    restarts: bool = False
-
-
-def _two_body_bounds(p):
-    from ..interplanetary.multileg import chi_bounds
-    b = np.array(chi_bounds(p.interplanetary), float)
-    return b[:, 0], b[:, 1]
-
-
-def _two_body_names(p):
-    from ..interplanetary.multileg import chi_names
-    return chi_names(p.interplanetary)
-
-
-def _two_body_check(rec):
-    from ..interplanetary.check import check_record
-    return check_record(rec)
-
-
-def _cr3bp_bounds(p):
-    from .cr3bp_work import chi_bounds
-    return chi_bounds(p)
-
-
-def _cr3bp_names(p):
-    from .cr3bp_work import chi_names
-    return chi_names(p)
-
-
-def _cr3bp_costs(p, out):
-    from .cr3bp_work import row_costs
-    return row_costs(p, out)
-
-
-def _cr3bp_check(rec):
-    from ..cr3bp.check import check_record
-    return check_record(rec)
-
 
 def restart_seed(seed: int, k: int) -> int:
     """The DE seed of restart k (k = 0: the problem's own)."""
     return int((seed + 1_000_003 * k) % 2**32)
-
-
-ROUTES = {
-    "two_body_cartesian": Route("p001_energy", "p001_route", _two_body_bounds, _two_body_names,
-                                _two_body_check),
-    "cr3bp": Route("cr3bp_energy", "cr3bp_route", _cr3bp_bounds, _cr3bp_names, _cr3bp_check,
-                   warm=6, warm_rows=2, costs=_cr3bp_costs, restarts=True),
-}
-
 
 class MultiStepStrategy:
     name = "multistep"
@@ -161,7 +93,7 @@ class MultiStepStrategy:
 
         # restarts: a DE from a new seed while no candidate's route converged; the rows
         # solved so far stay as warm starts. Circular -> L1 halo: the first DE of seeds 3,
-        # 4, 6, 7 of 1-8 had no flyable row (docs/results/cr3bp-halo-notes.md, "Restarts");
+        # 4, 6, 7 of 1-8 had no flyable row (docs/research-log/cr3bp-halo.md#restarts-2026-12-15-second-session);
         # the route's fuel start along TOF flies some such candidates, so they are tried
         # before a restart ("Fuel start along TOF")
         restarts = s.restarts if rt.restarts else 0
@@ -231,10 +163,8 @@ class MultiStepStrategy:
                 ok.append(r)
         return ok
 
-
 def _row(gen, c) -> int:
     return int(np.argmin(np.max(np.abs(gen.population - c), axis=1)))
-
 
 def _distinct(pop, costs, k, span, min_dist=0.05) -> list:
     """The k best converged rows at least min_dist (bound-normalised) apart."""

@@ -1,0 +1,45 @@
+"""Paper 001 section 5.5's Earth-Moon CR3BP cases for the catalogue, with the search
+settings measured to reach their optima."""
+from __future__ import annotations
+
+from orbit_opt.cr3bp.definition import to_definition
+from orbit_opt.cr3bp.gto import GtoToHaloProblem
+from orbit_opt.cr3bp.problem import CircularToHaloProblem, HaloToHaloProblem
+from orbit_opt.cr3bp.request import CR3BP
+
+
+def catalogue_entries() -> list[dict]:
+    """Paper 001 section 5.5's Earth-Moon cases from their search spaces (no first guess),
+    as catalogue dicts (cr3bp.request.cr3bp_from_dict's input)."""
+    l1l2 = to_definition(HaloToHaloProblem(name="paper001-l1halo-l2halo"))
+    circ = to_definition(CircularToHaloProblem(name="paper001-circular-l1halo"))
+    gto = to_definition(GtoToHaloProblem(name="paper001-gto-l1halo"))
+    return [
+        # trust box 0.0075 / 3 halvings: from the same bang-bang start 997.7910 kg in 166
+        # NLP evaluations (9 s) against 997.7874 kg in 244 (23 s) with 0.005 / 6
+        # (docs/research-log/cr3bp-halo.md#through-the-pipeline-issue-12-orbit-opt-request-paper001-l1halo-l2halo); 0.02 was worse (997.7642)
+        dict(name=l1l2["name"], definition=l1l2, dynamics=CR3BP,
+             search=dict(nlp_radius=0.0075, nlp_halvings=3),
+             description="Paper 001 section 5.5.3, Tables 9-10: L1 -> L2 halo (A_z 8000 km), "
+                         "1000 kg, 0.5 N, 3000 s, TOF 5-35 d (paper: m_f/m0 0.9974)"),
+        # ~9.5 revolutions: the tangential starts are the only ones that converged at all in
+        # the local bench; half the DE seeds end with no flyable row (seeds 1, 2, 5, 8 of
+        # 1-8 have one), so up to 3 restarts while no candidate's route converges
+        # (docs/research-log/cr3bp-halo.md#restarts-2026-12-15-second-session)
+        dict(name=circ["name"], definition=circ, dynamics=CR3BP,
+             search=dict(tangential_starts=[0.3, 0.5, 0.8], energy_starts=1, restarts=3),
+             description="Paper 001 section 5.5.1, Tables 5-6: circular r0 125 000 km -> L1 "
+                         "halo (A_z 8000 km), 1500 kg, 0.33 N, 3800 s, TOF 30-50 d "
+                         "(paper: ~49 d, 1481.5 kg, 13 switches)"),
+        # the transfer resolves omega itself (the spiral's omega search, deterministic);
+        # the rows are chi = (TOF, tau_s, tau_h) with multiple-shooting energy legs
+        dict(name=gto["name"], definition=gto, dynamics=CR3BP,
+             # 16 x 4 rows found no row of utilisation <= 0.5 (both fuel starts failed);
+             # 24 x 8 did (docs/research-log/cr3bp-halo.md)
+             search=dict(tangential_starts=[0.3, 0.5, 0.8], energy_starts=1, population=24,
+                         generations=8),
+             description="Paper 001 section 5.5.2, Tables 7-8: GTO (perigee 400 km, apogee "
+                         "42 164 km) -> tangential spiral -> L1 halo (A_z 8000 km), 1000 kg, "
+                         "0.5 N, 3000 s, TOF 10-35 d, tau_s 0-18.39 TU (paper: omega 0.078, "
+                         "m_f 0.9074 m0, 77.11 d)"),
+    ]

@@ -1,0 +1,406 @@
+"""Transfer problems of paper 001 section 5.5 as validated dataclasses.
+
+Each problem maps its parametric vector chi (section 5.4.1) to the fixed boundary states of
+one TPBVP: x0(chi) (departure, synodic, nondimensional), x_f(chi) (a point on the arrival
+halo) and the time of flight, with their derivatives for the costate gradients of the NLP.
+TOF is in TU inside chi (bounds given in days, as the paper's tables).
+
+  HaloToHaloProblem      chi = (TOF, tau_h1, tau_h2)                 section 5.5.3, Tables 9-10
+  CircularToHaloProblem  chi = (TOF, Omega, i, theta, tau_h)         section 5.5.1, Tables 5-6
+                         [+ (dv0_km_s, alpha0, delta0): the optional initial kick, section 5.4.1]
+
+Errors are ValueError naming the field (unknown libration point, A_z <= 0 or without a halo
+solution, a radius inside the Earth, a NaN, inverted bounds).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orbit_opt.constants import R_EARTH_KM
+from orbit_opt.cr3bp import halo as _halo
+from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants
+from orbit_opt.spacecraft import Spacecraft
+
+
+def finite_number(name, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(float(v)):
+        raise ValueError(f"{name} must be a finite number, got {v!r}")
+    return float(v)
+
+def interval(name, b):
+    if b is None:
+        return None
+    try:
+        lo, hi = b
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (lower, upper) pair, got {b!r}") from None
+    lo, hi = finite_number(f"{name}[0]", lo), finite_number(f"{name}[1]", hi)
+    if not lo < hi:
+        raise ValueError(f"{name} bounds inverted or empty: lower {lo} >= upper {hi}")
+    return (lo, hi)
+
+@dataclass(frozen=True)
+class HaloSpec:
+    """A halo about L1 or L2 with reference-crossing amplitude A_z (halo.py convention)."""
+    libration_point: str
+    az_km: float
+    branch: str = "north"
+
+    def __post_init__(self):
+        if self.libration_point not in _halo.HALO_POINTS:
+            raise ValueError(f"libration_point must be one of {_halo.HALO_POINTS} "
+                             f"(unknown libration point {self.libration_point!r})")
+        if self.branch not in _halo.BRANCHES:
+            raise ValueError(f"branch must be one of {_halo.BRANCHES}, got {self.branch!r}")
+        a = finite_number("az_km", self.az_km)
+        if a <= 0:
+            raise ValueError(f"az_km must be > 0 km, got {self.az_km!r}")
+
+    def orbit(self, constants: SystemConstants = EARTH_MOON):
+        try:
+            return _halo.halo_orbit(self.libration_point, float(self.az_km), self.branch,
+                                    constants)
+        except ValueError as e:
+            raise ValueError(f"az_km = {self.az_km}: no {self.libration_point} halo "
+                             f"solution ({e})") from None
+
+def tof_interval(tof_days):
+    tb = interval("tof_days", tof_days)
+    if tb[0] <= 0:
+        raise ValueError(f"tof_days lower bound must be > 0, got {tb[0]}")
+    return tb
+
+def tau_interval(name, b, orbit):
+    """Bounds of a time on a halo orbit [TU]: given, or the whole period [0, T_h]."""
+    return interval(name, b) or (0.0, orbit.T_h)
+
+def check_spacecraft(sc):
+    if not isinstance(sc, Spacecraft):
+        raise ValueError(f"spacecraft must be a Spacecraft, got {type(sc).__name__}")
+
+class ToHalo:
+    """What every CR3BP problem that ends on a halo shares: the arrival orbit, the speed
+    unit, and whether the departure carries a kick (dv0_bounds_km_s upper > 0; a problem
+    without that field has none: a halo departure, section 5.4.1)."""
+
+    @property
+    def halo2(self):
+        return self.arrival.orbit(self.constants)
+
+    @property
+    def km_s_to_vu(self) -> float:
+        """1 km/s in L/TU."""
+        return self.constants.time_s / self.constants.length_km
+
+    @property
+    def kick(self) -> bool:
+        return getattr(self, "dv0_bounds_km_s", (0.0, 0.0))[1] > 0.0
+
+    def periods(self) -> np.ndarray:
+        """Per chi component, the period of a phase (a time on a halo orbit [TU], an angle of
+        the departure orbit [rad]) whose bounds span a whole period, else NaN: chi and
+        chi + period are the same transfer, so the NLP may cross such a bound (nlp.py)."""
+        per = np.asarray(self._phase_periods(), float)
+        span = self.upper() - self.lower()
+        full = np.isfinite(per) & (span >= per * (1.0 - 1e-12))
+        return np.where(full, per, np.nan)
+
+    def _phase_periods(self) -> list:
+        return [math.nan] * len(self.chi_names)
+
+class CurveToHaloChi(ToHalo):
+    """chi = (TOF [TU], tau on the departure curve [TU], tau_h on the arrival halo [TU]), for
+    departures that are a curve in time (a halo orbit, the spiral). A subclass gives
+    `_departure_curve()` (an object with state(t) and its t-derivative) and the bound
+    attributes named in `_chi_bounds`."""
+    _chi_bounds = ("tau_h1_bounds", "tau_h2_bounds")
+
+    def _departure_curve(self):
+        raise NotImplementedError
+
+    def _departure_rate(self, t):
+        return self._departure_curve().state_rate(t)
+
+    def _phase_periods(self):
+        # a halo departure is periodic in tau (HaloOrbit.state takes tau mod T_h); a spiral
+        # is not
+        dep = getattr(self._departure_curve(), "T_h", math.nan)
+        return [math.nan, dep, self.halo2.T_h] + [math.nan] * (len(self.chi_names) - 3)
+
+    def lower(self):
+        dep, arr = (getattr(self, n) for n in self._chi_bounds)
+        return np.array([self.constants.days_to_tu(self.tof_days[0]), dep[0], arr[0]])
+
+    def upper(self):
+        dep, arr = (getattr(self, n) for n in self._chi_bounds)
+        return np.array([self.constants.days_to_tu(self.tof_days[1]), dep[1], arr[1]])
+
+    def boundary(self, chi):
+        tof, t1, t2 = (float(v) for v in chi)
+        return self._departure_curve().state(t1), self.halo2.state(t2), tof
+
+    def boundary_jacobian(self, chi):
+        """(dx0/dchi (len x0, 3), dxf/dchi (6, 3), dtof/dchi (3,))."""
+        tof, t1, t2 = (float(v) for v in chi)
+        rate = np.asarray(self._departure_rate(t1), float)
+        d0 = np.zeros((len(rate), 3))
+        df = np.zeros((6, 3))
+        d0[:, 1] = rate
+        df[:, 2] = self.halo2.state_rate(t2)
+        return d0, df, np.array([1.0, 0.0, 0.0])
+
+@dataclass(frozen=True)
+class HaloToHaloProblem(CurveToHaloChi):
+    """Section 5.5.3: departure from a point of one halo (tau_h1), rendezvous with a point
+    of another (tau_h2). Default: the paper's L1 -> L2, A_z = 8000 km, 1000 kg, 0.5 N, 3000 s,
+    TOF in [5, 35] d, tau bounds [0, T_h] (Table 9)."""
+    name: str = "l1halo-l2halo"
+    spacecraft: Spacecraft = Spacecraft(1000.0, 0.5, 3000.0)
+    departure: HaloSpec = HaloSpec("L1", 8000.0)
+    arrival: HaloSpec = HaloSpec("L2", 8000.0)
+    tof_days: tuple = (5.0, 35.0)
+    tau_h1_bounds: tuple | None = None
+    tau_h2_bounds: tuple | None = None
+    constants: SystemConstants = EARTH_MOON
+    chi_names: tuple = field(default=("tof", "tau_h1", "tau_h2"), init=False)
+
+    def __post_init__(self):
+        check_spacecraft(self.spacecraft)
+        for n in ("departure", "arrival"):
+            if not isinstance(getattr(self, n), HaloSpec):
+                raise ValueError(f"{n} must be a HaloSpec")
+        object.__setattr__(self, "tof_days", tof_interval(self.tof_days))
+        h1, h2 = self.departure.orbit(self.constants), self.arrival.orbit(self.constants)
+        for n, h in (("tau_h1_bounds", h1), ("tau_h2_bounds", h2)):
+            object.__setattr__(self, n, tau_interval(n, getattr(self, n), h))
+
+    @property
+    def halo1(self):
+        return self.departure.orbit(self.constants)
+
+    act_origin = (0.0, 0.0, 0.0)
+
+    def _departure_curve(self):
+        return self.halo1
+
+    def departure_record(self, chi):
+        t1 = float(chi[1])
+        h = self.halo1
+        return dict(type="halo", libration_point=self.departure.libration_point,
+                    az_km=float(self.departure.az_km), branch=self.departure.branch,
+                    halo_state0=list(map(float, h.state0)), halo_period=float(h.T_h),
+                    tau_h=t1, state=list(map(float, h.state(t1))))
+
+    def arrival_record(self, chi):
+        return halo_arrival_record(self.arrival, self.halo2, float(chi[2]))
+
+    def spec(self):
+        return dict(name=self.name, tof_days=list(self.tof_days),
+                    tau_h1_bounds=list(self.tau_h1_bounds),
+                    tau_h2_bounds=list(self.tau_h2_bounds))
+
+def halo_arrival_record(spec: HaloSpec, h, tau):
+    return dict(type="halo", libration_point=spec.libration_point, az_km=float(spec.az_km),
+                branch=spec.branch, halo_state0=list(map(float, h.state0)),
+                halo_period=float(h.T_h), tau_h=float(tau),
+                state=list(map(float, h.state(tau))))
+
+DV0_MAX_KM_S = 5.0       # largest accepted initial kick |Delta v0| [km/s]
+
+def _circular_frame(Omega, inc, theta):
+    """(u_r radial, u_t along the circular velocity, u_h orbit normal) in the geocentric
+    inertial frame (synodic axes at t0)."""
+    cO, sO, ci, si, ct, st = (math.cos(Omega), math.sin(Omega), math.cos(inc), math.sin(inc),
+                              math.cos(theta), math.sin(theta))
+    u_r = np.array([cO * ct - sO * st * ci, sO * ct + cO * st * ci, st * si])
+    u_t = np.array([-cO * st - sO * ct * ci, -sO * st + cO * ct * ci, ct * si])
+    return u_r, u_t, np.cross(u_r, u_t)
+
+def kick_direction(Omega, inc, theta, alpha0, delta0):
+    """Unit vector u_(alpha, delta) of the initial impulse (section 5.4.1) in the local frame
+    of the circular orbit: alpha0 [rad] in the orbit plane from the velocity u_t toward the
+    radial u_r, delta0 [rad] out of the plane toward the orbit normal u_h = u_r x u_t:
+        u = cos(delta0) (cos(alpha0) u_t + sin(alpha0) u_r) + sin(delta0) u_h.
+    (alpha0, delta0) = (0, 0) is a prograde (tangential) kick."""
+    u_r, u_t, u_h = _circular_frame(Omega, inc, theta)
+    cd = math.cos(delta0)
+    return cd * (math.cos(alpha0) * u_t + math.sin(alpha0) * u_r) + math.sin(delta0) * u_h
+
+def circular_state(r0_lu, Omega, inc, theta, mu, dv0_vu=0.0, alpha0=0.0, delta0=0.0):
+    """Synodic state (6) on a geocentric circular orbit of radius r0 [L] with node Omega,
+    inclination inc and argument of latitude theta, measured in the Earth-centred inertial
+    frame that coincides with the synodic axes at t0 (x toward the Moon, z the Moon's orbit
+    normal). Velocity: v_synodic = v_inertial - z x r_geocentric (unit angular rate).
+    dv0_vu [L/TU] > 0 adds the impulse dv0_vu kick_direction(...) to the velocity (the same
+    vector in both frames at t0: the position is unchanged by it)."""
+    u_r, u_t, _ = _circular_frame(Omega, inc, theta)
+    r = r0_lu * u_r
+    v = math.sqrt((1.0 - mu) / r0_lu) * u_t
+    if dv0_vu:
+        v = v + dv0_vu * kick_direction(Omega, inc, theta, alpha0, delta0)
+    v_syn = v - np.array([-r[1], r[0], 0.0])
+    return np.concatenate([r + np.array([-mu, 0.0, 0.0]), v_syn])
+
+def circular_state_jacobian(r0_lu, Omega, inc, theta, mu, *kick, h=1e-6):
+    """d state / d (Omega, inc, theta[, dv0_vu, alpha0, delta0]) (6, 3 or 6), central
+    differences of the closed form; `kick` = (dv0_vu, alpha0, delta0) or nothing."""
+    base = [Omega, inc, theta, *kick]
+    out = np.zeros((6, len(base)))
+    for j in range(len(base)):
+        p, m = list(base), list(base)
+        p[j] += h
+        m[j] -= h
+        out[:, j] = (circular_state(r0_lu, *p[:3], mu, *p[3:])
+                     - circular_state(r0_lu, *m[:3], mu, *m[3:])) / (2 * h)
+    return out
+
+def dv0_interval(b):
+    """(lo, hi) [km/s] with 0 <= lo < hi <= DV0_MAX_KM_S, or (0, 0) = no kick."""
+    name = "dv0_bounds_km_s"
+    try:
+        lo, hi = b
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (lower, upper) pair, got {b!r}") from None
+    lo, hi = finite_number(f"{name}[0]", lo), finite_number(f"{name}[1]", hi)
+    if lo < 0:
+        raise ValueError(f"{name} lower bound must be >= 0 km/s, got {lo}")
+    if hi > DV0_MAX_KM_S:
+        raise ValueError(f"{name} upper bound {hi} km/s above the maximum {DV0_MAX_KM_S} km/s")
+    if (lo, hi) != (0.0, 0.0) and not lo < hi:
+        raise ValueError(f"{name} bounds inverted or empty: lower {lo} >= upper {hi} "
+                         f"((0, 0) = no kick)")
+    return (lo, hi)
+
+@dataclass(frozen=True)
+class CircularToHaloProblem(ToHalo):
+    """Section 5.5.1: geocentric circular orbit r0 (Omega, i, theta free) -> halo (tau_h).
+    Default: r0 = 125 000 km, 1500 kg, 0.33 N, 3800 s, L1 8000 km, TOF [30, 50] d.
+
+    Optional initial kick Delta v0 (section 5.4.1), off by default: dv0_bounds_km_s = (lo, hi)
+    with hi > 0 appends chi_(Delta v) = dv0_km_s [km/s] in [lo, hi] and u_(alpha, delta) =
+    (alpha0 in [-pi, pi], delta0 in [-pi/2, pi/2]) [rad] (kick_direction's local frame) to
+    chi; x0 is the circular state plus the impulse. The impulse is free: it costs no
+    propellant of the low-thrust system (m(t0) = m0), as a launcher's upper stage or the
+    chemical part of a hybrid system would give it, the paper's view; so m_f is that of the
+    low-thrust leg alone."""
+    name: str = "circular-l1halo"
+    spacecraft: Spacecraft = Spacecraft(1500.0, 0.33, 3800.0)
+    r0_km: float = 125000.0
+    arrival: HaloSpec = HaloSpec("L1", 8000.0)
+    tof_days: tuple = (30.0, 50.0)
+    omega_bounds: tuple = (0.0, 2.0 * math.pi)
+    inc_bounds: tuple = (-math.pi / 2, math.pi / 2)
+    theta_bounds: tuple = (0.0, 2.0 * math.pi)
+    tau_h_bounds: tuple | None = None
+    constants: SystemConstants = EARTH_MOON
+    dv0_bounds_km_s: tuple = (0.0, 0.0)
+    chi_names: tuple = field(default=("tof", "Omega", "i", "theta", "tau_h"), init=False)
+
+    def __post_init__(self):
+        check_spacecraft(self.spacecraft)
+        r0 = finite_number("r0_km", self.r0_km)
+        if r0 <= R_EARTH_KM:
+            raise ValueError(f"r0_km = {r0} km is inside the Earth (radius {R_EARTH_KM} km)")
+        if r0 >= self.constants.length_km:
+            raise ValueError(f"r0_km = {r0} km must be below the Earth-Moon distance")
+        if not isinstance(self.arrival, HaloSpec):
+            raise ValueError("arrival must be a HaloSpec")
+        object.__setattr__(self, "tof_days", tof_interval(self.tof_days))
+        for n in ("omega_bounds", "inc_bounds", "theta_bounds"):
+            object.__setattr__(self, n, interval(n, getattr(self, n)))
+        object.__setattr__(self, "tau_h_bounds", tau_interval("tau_h_bounds", self.tau_h_bounds,
+                                                             self.arrival.orbit(self.constants)))
+        object.__setattr__(self, "dv0_bounds_km_s", dv0_interval(self.dv0_bounds_km_s))
+        if self.kick:
+            object.__setattr__(self, "chi_names",
+                               ("tof", "Omega", "i", "theta", "tau_h", "dv0_km_s", "alpha0",
+                                "delta0"))
+
+    def _departure_args(self, chi):
+        """(Omega, i, theta[, dv0 L/TU, alpha0, delta0]) of circular_state from chi."""
+        a = [float(v) for v in chi[1:4]]
+        if self.kick:
+            a += [float(chi[5]) * self.km_s_to_vu, float(chi[6]), float(chi[7])]
+        return a
+
+    @property
+    def act_origin(self):
+        return (-self.constants.mu, 0.0, 0.0)
+
+    @property
+    def r0_lu(self):
+        return self.r0_km / self.constants.length_km
+
+    def _bounds_at(self, k):
+        c = self.constants
+        b = [c.days_to_tu(self.tof_days[k]), self.omega_bounds[k], self.inc_bounds[k],
+             self.theta_bounds[k], self.tau_h_bounds[k]]
+        if self.kick:
+            b += [self.dv0_bounds_km_s[k], (-math.pi, math.pi)[k],
+                  (-math.pi / 2, math.pi / 2)[k]]
+        return np.array(b)
+
+    def _phase_periods(self):
+        # (TOF, Omega, i, theta, tau_h [, dv0, alpha0, delta0])
+        return [math.nan, 2 * math.pi, math.nan, 2 * math.pi, self.halo2.T_h] + \
+            [math.nan] * (len(self.chi_names) - 5)
+
+    def lower(self):
+        return self._bounds_at(0)
+
+    def upper(self):
+        return self._bounds_at(1)
+
+    def boundary(self, chi):
+        a = self._departure_args(chi)
+        return (circular_state(self.r0_lu, *a[:3], self.constants.mu, *a[3:]),
+                self.halo2.state(float(chi[4])), float(chi[0]))
+
+    def boundary_jacobian(self, chi):
+        """(dx0/dchi (6, n), dxf/dchi (6, n), dtof/dchi (n,)), n = len(chi_names); the
+        dv0 column per km/s."""
+        n = len(self.chi_names)
+        a = self._departure_args(chi)
+        d0, df, dt = np.zeros((6, n)), np.zeros((6, n)), np.zeros(n)
+        j = circular_state_jacobian(self.r0_lu, *a[:3], self.constants.mu, *a[3:])
+        d0[:, 1:4] = j[:, :3]
+        if self.kick:
+            d0[:, 5:8] = j[:, 3:] * np.array([self.km_s_to_vu, 1.0, 1.0])
+        df[:, 4] = self.halo2.state_rate(float(chi[4]))
+        dt[0] = 1.0
+        return d0, df, dt
+
+    def departure_record(self, chi):
+        a = self._departure_args(chi)
+        O, i, th = a[:3]
+        mu = self.constants.mu
+        rec = dict(type="circular", r0_km=float(self.r0_km), Omega=O, i=i, theta=th,
+                   frame="geocentric inertial = synodic axes at t0",
+                   state=list(map(float, circular_state(self.r0_lu, *a[:3], mu, *a[3:]))))
+        if self.kick:
+            al, de = a[4:]
+            rec.update(dv0_km_s=float(chi[5]), dv0_direction=dict(
+                alpha0=al, delta0=de,
+                unit=list(map(float, kick_direction(O, i, th, al, de))),
+                frame="u = cos(delta0) (cos(alpha0) u_t + sin(alpha0) u_r) + sin(delta0) u_h; "
+                      "u_t circular velocity, u_r radial, u_h = u_r x u_t (inertial axes)"),
+                circular_state=list(map(float, circular_state(self.r0_lu, O, i, th, mu))),
+                propellant="none (impulse given by the launcher / a hybrid system)")
+        return rec
+
+    def arrival_record(self, chi):
+        return halo_arrival_record(self.arrival, self.halo2, float(chi[4]))
+
+    def spec(self):
+        return dict(name=self.name, r0_km=self.r0_km, tof_days=list(self.tof_days),
+                    omega_bounds=list(self.omega_bounds), inc_bounds=list(self.inc_bounds),
+                    theta_bounds=list(self.theta_bounds), tau_h_bounds=list(self.tau_h_bounds),
+                    **self._kick_fields())
+
+    def _kick_fields(self):
+        """{"dv0_bounds_km_s": [lo, hi]} with the kick on, {} without (records unchanged)."""
+        return dict(dv0_bounds_km_s=list(self.dv0_bounds_km_s)) if self.kick else {}

@@ -1,0 +1,237 @@
+"""The paper's route for one leg at fixed epochs (paper 001 sections 3.2-3.4).
+
+1. Energy-optimal problem (eqs. 25-29) from zero costates (the paper: "convergence was always
+   achieved using lambda_r = lambda_v = 0 ... as long as multi-revolution transfers are not
+   considered"): first with the v_inf direction along the body's velocity (there is no primer
+   yet at zero costates), then with the transversality direction -lambda_v(t0)/|lambda_v(t0)|.
+   A caller may pass other energy costates (multi-revolution legs need them).
+2. Fuel start k * [lambda_r, lambda_v]_energy, lambda_m0 (shooting/smoothing.fuel_starts),
+   ranked by the residual at the first continuation step; Newton on the best few.
+3. Smoothing continuation (eq. 30), p = 2^k, k = 1..k_max, warm-started; a failed step is
+   refined (geometric midpoint) down to a ratio floor (shooting/smoothing.continue_smoothing,
+   the loop every dynamics uses).
+4. Exact bang-bang (eq. 12) with switching events, started from the highest p that converged.
+
+Every stage is logged (StageRecord: p, m_f, residual, wall time, throttle samples) so a caller
+can publish progress or draw the paper's Fig. 3.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orbit_opt.interplanetary.leg_shooting import LegProblem, Shooter, ShootResult
+from orbit_opt.shooting import smoothing
+
+
+@dataclass(frozen=True)
+class RouteOptions:
+    smoothing: str = "fuel_exp"            # or "fuel_atan" (eq. 30)
+    k_max: int = 10                        # p = 2^1 .. 2^k_max
+    min_step_ratio: float = 1.02           # refinement floor on p_next / p_prev
+    lambda_m0_values: tuple = (0.5, 0.2, 0.8, 0.1, 0.9)
+    scale_factors: tuple = (1.0, 0.5, 2.0, 0.25, 4.0)
+    newton_tries: int = 4                  # best-ranked fuel starts tried
+    samples: int = 241                     # throttle samples per stage
+    ftol: float = 1e-10
+    bang_bang: bool = True
+
+
+@dataclass
+class StageRecord:
+    stage: str               # "energy" | "start" | "smooth" | "bang_bang"
+    p: float | None
+    converged: bool
+    m_f_kg: float
+    residual: float
+    wall_s: float
+    nfev: int
+    t_s: np.ndarray | None = None     # sample times from t0 [s]
+    u: np.ndarray | None = None       # throttle samples (energy: m |a_c| / T_max, may exceed 1)
+
+
+@dataclass
+class LegSolution:
+    converged: bool
+    law: str                          # law of the final solution
+    p: float | None                   # its continuation parameter (None for bang-bang/energy)
+    m_f_kg: float
+    x0: np.ndarray                    # [r km, v km/s, m kg] at t0
+    lambda0: np.ndarray               # [lambda_r kg/km, lambda_v kg s/km, lambda_m]
+    lambda_f: np.ndarray
+    switch_times_s: list              # from t0 (bang-bang)
+    residual_norm: float
+    h0_kg_s: float                    # H(t0) in cost units (free-epoch gradients)
+    hf_kg_s: float
+    z: np.ndarray                     # internal unknowns (warm starts)
+    p_max: float | None               # highest smoothing p that converged
+    energy_z: np.ndarray | None
+    energy_m_f_kg: float | None
+    stages: list = field(default_factory=list)
+
+
+def _sample(shooter: Shooter, z, n: int):
+    tg = np.linspace(0.0, shooter.tf, n)
+    F, pr = shooter.residual(z, t_grid=tg)
+    return tg * shooter.sc.tu_s, pr.u_grid, pr
+
+
+def energy_solve(problem: LegProblem, z0=None, ftol: float = 1e-10) -> ShootResult:
+    """Energy-optimal leg; from zero costates unless z0 (6) is given."""
+    sh = Shooter(problem, "energy", ftol=ftol)
+    if z0 is None:
+        if problem.vinf0_direction is None and problem.vinf0_km_s > 0:
+            sh.direction = sh.vb0
+            first = sh.solve(np.zeros(6), max_nfev=100)
+            sh.direction = None
+            z0 = first.z if first.converged else np.zeros(6)
+        else:
+            z0 = np.zeros(6)
+    return sh.solve(z0, max_nfev=100)
+
+
+def energy_mass(problem: LegProblem, z) -> float:
+    """m_f of the energy solution: m' = -m |a_c| / c along it (rocket equation)."""
+    sh = Shooter(problem, "energy_mass")
+    pr = sh.propagator.propagate(sh.initial_state(z), sh.tf)
+    return float(pr.y[6] * problem.m0_kg)
+
+
+def fuel_starts(problem: LegProblem, z_energy, opts: RouteOptions, p_first: float):
+    """Ranked fuel starts k * z_energy (+ lambda_m0): [(residual norm, z7), ...]."""
+    sh = Shooter(problem, opts.smoothing, p=p_first, ftol=opts.ftol)
+    return smoothing.fuel_starts(
+        lambda k, lm0: np.concatenate([k * np.asarray(z_energy[:6]), [lm0]]),
+        lambda z: smoothing.ranked_norm(*_residual_ok(sh, z)),
+        opts.lambda_m0_values, opts.scale_factors, sh.c, sh.thrust)
+
+
+def _residual_ok(sh: Shooter, z):
+    F, pr = sh.residual(z)
+    return F, pr.ok
+
+
+def logged_steps(sh, sample, mass, log):
+    """(step, on_step) for smoothing.continue_smoothing on a shooter with set_p(p) and
+    solve(z) (a leg's Shooter or a chain's MultiShooter): every converged step is logged as a
+    "smooth" StageRecord with its throttle samples (sample(z) -> (t_s, u)) and m_f
+    (mass(result) kg)."""
+    def step(z, p):
+        t = time.perf_counter()
+        sh.set_p(p)
+        r = sh.solve(z)
+        return r.converged, r.z, (r, t)
+
+    def on_step(p, info):
+        r, t = info
+        ts, u = sample(r.z)
+        log(StageRecord("smooth", p, True, mass(r), r.residual_norm, time.perf_counter() - t,
+                        r.nfev, ts, u))
+    return step, on_step
+
+
+def _mass(shooter: Shooter, res: ShootResult) -> float:
+    return float(res.propagation.y[6] * shooter.problem.m0_kg) if res.propagation else np.nan
+
+
+def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z0=None,
+              fuel_z0=None, p_start: float | None = None, on_stage=None) -> LegSolution:
+    """Energy -> start search -> smoothing continuation -> bang-bang for one leg.
+
+    energy_z0: energy costates to start from (default zeros). fuel_z0: a fuel start (7) that
+    skips the energy stage and the start search (warm start along a family); with p_start
+    the smoothing continuation resumes there (p_start, 2 p_start, .. 2^k_max) before the
+    bang-bang solve, otherwise the bang-bang solve starts from fuel_z0 directly.
+    on_stage(StageRecord) is called after every stage (progress publishing)."""
+    stages = []
+
+    def log(rec):
+        stages.append(rec)
+        if on_stage is not None:
+            on_stage(rec)
+
+    energy_z, energy_mf = None, None
+    p_list = [2.0 ** k for k in range(1, opts.k_max + 1)]
+    if fuel_z0 is None:
+        t = time.perf_counter()
+        e = energy_solve(problem, energy_z0, opts.ftol)
+        energy_z = e.z
+        energy_mf = energy_mass(problem, e.z) if e.converged else np.nan
+        she = Shooter(problem, "energy")
+        ts, u, _ = _sample(she, e.z, opts.samples)
+        log(StageRecord("energy", None, e.converged, energy_mf, e.residual_norm,
+                        time.perf_counter() - t, e.nfev, ts, u))
+        if not e.converged:
+            return _failed(problem, e, stages, energy_z, energy_mf)
+        t = time.perf_counter()
+        starts = fuel_starts(problem, e.z, opts, p_list[0])
+        sh = Shooter(problem, opts.smoothing, p=p_list[0], ftol=opts.ftol)
+        best = smoothing.first_converged(starts, sh.solve, opts.newton_tries)
+        nfev = len(starts)
+        log(StageRecord("start", p_list[0], best is not None,
+                        _mass(sh, best) if best else np.nan,
+                        best.residual_norm if best else starts[0][0],
+                        time.perf_counter() - t, nfev))
+        if best is None:
+            return _failed(problem, sh.solve(starts[0][1]), stages, energy_z, energy_mf)
+        z, p_done = best.z, p_list[0]
+        ts, u, _ = _sample(sh, z, opts.samples)
+        log(StageRecord("smooth", p_done, True, _mass(sh, best), best.residual_norm, 0.0,
+                        best.nfev, ts, u))
+        p_targets = p_list[1:]
+    else:
+        z = np.asarray(fuel_z0, float)
+        p_done = None
+        p_targets = [] if p_start is None else [p for p in p_list if p >= p_start]
+        sh = Shooter(problem, opts.smoothing, ftol=opts.ftol)
+
+    # smoothing continuation with step refinement
+    step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples)[:2],
+                                 lambda r: _mass(sh, r), log)
+    if opts.bang_bang:
+        def solve_bang_bang(zs):
+            t = time.perf_counter()
+            bb = Shooter(problem, "bang_bang", ftol=opts.ftol)
+            return bb, bb.solve(zs), time.perf_counter() - t
+
+        (bb, r, wall), z, p_done = smoothing.walk_to_bang_bang(
+            step, z, p_done, p_targets, opts.min_step_ratio, solve_bang_bang, on_step,
+            converged=lambda tried: tried[1].converged)
+        ts, u, _ = _sample(bb, r.z, opts.samples)
+        log(StageRecord("bang_bang", None, r.converged, _mass(bb, r), r.residual_norm, wall,
+                        r.nfev, ts, u))
+        if r.converged or fuel_z0 is not None:
+            return _solution(bb, r, stages, p_done, energy_z, energy_mf)
+        # bang-bang failed: report the smoothed solution
+    else:
+        z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets,
+                                                 opts.min_step_ratio, on_step)
+    final_law, final_p = opts.smoothing, p_done
+    sh.set_p(final_p if final_p else 1.0)
+    r = sh.solve(z)
+    return _solution(sh, r, stages, p_done, energy_z, energy_mf, law=final_law, p=final_p)
+
+
+def _solution(sh: Shooter, r: ShootResult, stages, p_max, energy_z, energy_mf, law=None,
+              p=None) -> LegSolution:
+    sc = sh.sc
+    y0 = sh.initial_state(r.z)
+    yf = r.propagation.y
+    h0 = sh.propagator.diagnostics(y0)[0]
+    hf = sh.propagator.diagnostics(yf)[0]
+    return LegSolution(
+        converged=r.converged, law=law or sh.law, p=p, m_f_kg=float(yf[6] * sc.mass_kg),
+        x0=sc.state_to_physical(y0[:7]), lambda0=sc.costate_to_physical(y0[7:]),
+        lambda_f=sc.costate_to_physical(yf[7:]),
+        switch_times_s=[t * sc.tu_s for t in r.propagation.switch_times],
+        residual_norm=r.residual_norm, h0_kg_s=sc.hamiltonian_to_physical(h0),
+        hf_kg_s=sc.hamiltonian_to_physical(hf), z=r.z, p_max=p_max, energy_z=energy_z,
+        energy_m_f_kg=energy_mf, stages=stages)
+
+
+def _failed(problem, r: ShootResult, stages, energy_z, energy_mf) -> LegSolution:
+    nan3 = np.full(7, np.nan)
+    return LegSolution(False, "none", None, np.nan, nan3, nan3, nan3, [], r.residual_norm,
+                       np.nan, np.nan, r.z, None, energy_z, energy_mf, stages)

@@ -1,0 +1,90 @@
+"""The units of work a dynamics gives the evaluators, and what multistep needs of it.
+
+A row kind maps each row of a batch to a fixed number of outputs, each row on its own (so a
+batch's result is the same however it is split over evaluators). A job kind is a longer task
+(a polish, a family trace, a paper 001 route) sent whole to one evaluator's refine service.
+Each dynamics package lists its kinds in its `work` module; `orbit_opt.registry` looks them
+up by name, so an evaluator node only forwards the kind it was given.
+"""
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+
+@dataclass
+class RowResult:
+    """What a row kind returns for a batch."""
+    values: np.ndarray                 # (n, k)
+    status: np.ndarray                 # (n,) int, propagation Status for j_mod rows, 0 otherwise
+    residuals: np.ndarray | None = None
+
+
+@dataclass
+class JobResult:
+    """What a job kind returns: a chi with its evaluation, if any, and named outputs (e.g. a
+    family's summary)."""
+    chi: np.ndarray | None
+    evaluation: object | None          # equinoctial.cost.Evaluation
+    values: dict = field(default_factory=dict)
+    note: str = ""
+    record: dict | None = None         # a stored-solution record (paper 001 problems)
+
+
+@dataclass(frozen=True)
+class RowKind:
+    """A row kind of one dynamics: its output columns (a number, or a function of the
+    problem) and function(problem, rows) -> RowResult."""
+    dynamics: str
+    columns: object
+    run: Callable
+
+
+@dataclass(frozen=True)
+class JobKind:
+    """A job kind of one dynamics: the parameters it expects (a number, or a function of the
+    problem) and function(problem, params, on_progress) -> JobResult."""
+    dynamics: str
+    parameters: object
+    run: Callable
+
+
+@dataclass(frozen=True)
+class Route:
+    """What multistep needs of a dynamics: its row and job kinds, the chi box and names, the
+    independent record check, and the warm-start columns (0: rows are chi only; w: rows are
+    chi + w warm values taken from outputs [2:2+w] of the nearest solved row, and a
+    candidate's job gets chi + its own row's outputs [2:2+w]). Row outputs start with
+    [energy m_f kg, converged 0/1]."""
+    row_kind: str
+    job_kind: str
+    bounds: Callable        # problem -> (lower, upper)
+    chi_names: Callable     # problem -> [str]
+    check: Callable         # record -> [reason] ([] = accepted)
+    warm: int = 0
+    warm_rows: int = 1      # warm starts per row: from the warm_rows nearest solved rows
+    costs: Callable | None = None   # (problem, outputs) -> DE costs; default -out[:, 0]
+    # when no candidate's route converges, the DE starts again from another seed, up to
+    # search.restarts times (False: never; the dynamics' search settings have no restarts)
+    restarts: bool = False
+
+
+class ProblemCache:
+    """factory(problem) per problem, least recently used out (building one compiles)."""
+
+    def __init__(self, factory: Callable, size: int = 8):
+        self.factory, self.size, self.items = factory, size, OrderedDict()
+
+    def get(self, problem):
+        key = hashlib.sha256(problem.to_json().encode()).hexdigest()
+        obj = self.items.get(key)
+        if obj is None:
+            obj = self.items[key] = self.factory(problem)
+            while len(self.items) > self.size:
+                self.items.popitem(last=False)
+        self.items.move_to_end(key)
+        return obj

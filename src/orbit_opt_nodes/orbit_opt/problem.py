@@ -1,0 +1,144 @@
+"""What every problem shares, whatever its dynamics: overrides, the multistep search
+settings, and the checks that build validated dataclasses from plain data.
+
+Problems are dicts/JSON/YAML on disk and on the wire, validated on load: every error names
+the offending field. Each dynamics defines its problem type in its own package
+(equinoctial.problem, interplanetary.request, cr3bp.request); orbit_opt.registry loads any of
+them by its "dynamics" key.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import MISSING, dataclass, fields
+
+from orbit_opt.errors import ProblemError
+
+
+def apply_overrides(d: dict, overrides: list[str]) -> dict:
+    """"section.key=value" strings applied to a problem dict, each value parsed like the
+    value it replaces; unknown keys are errors naming them."""
+    d = copy.deepcopy(d)
+    for item in overrides:
+        if "=" not in item:
+            raise ProblemError(f"override {item!r}: expected key=value")
+        key, value = item.split("=", 1)
+        path = key.strip().split(".")
+        node = d
+        for part in path[:-1]:
+            if not isinstance(node, dict) or part not in node:
+                raise ProblemError(f"override {key!r}: unknown field {part!r}")
+            node = node[part]
+        last = path[-1]
+        if not isinstance(node, dict) or last not in node:
+            raise ProblemError(f"override {key!r}: unknown field {last!r}")
+        node[last] = _parse_like(node[last], value.strip(), key)
+    return d
+
+def _parse_like(old, text: str, key: str):
+    try:
+        if isinstance(old, bool):
+            if text.lower() in ("1", "true", "yes"):
+                return True
+            if text.lower() in ("0", "false", "no"):
+                return False
+            raise ValueError(text)
+        if isinstance(old, int):
+            return int(text)
+        if isinstance(old, float):
+            return float(text)
+        if isinstance(old, list) and old and isinstance(old[0], (list, dict)):
+            return json.loads(text)   # nested: give JSON, e.g. [[200, 500]]
+        if isinstance(old, list):
+            parts = [p for p in text.strip("[]").split(",") if p.strip()]
+            if old and isinstance(old[0], bool):
+                return [p.strip().lower() in ("1", "true", "yes") for p in parts]
+            return [float(p) for p in parts]
+        return text
+    except ValueError:   # json.JSONDecodeError is one
+        raise ProblemError(f"override {key!r}: cannot parse {text!r} as {type(old).__name__}")
+
+def build(cls, data, where: str, nested: dict | None = None):
+    """cls(**data) with every field checked: unknown or missing fields are errors naming
+    them; nested maps a field name to the dataclass its mapping builds."""
+    if not isinstance(data, dict):
+        raise ProblemError(f"{where}: expected a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ProblemError(f"{where}: unknown field(s) {', '.join(unknown)}")
+    kwargs = {}
+    for name, f in known.items():
+        if name not in data:
+            continue
+        v = data[name]
+        sub = (nested or {}).get(name)
+        kwargs[name] = build(sub, v, f"{where}.{name}" if where else name) if sub else v
+    missing = [f.name for f in fields(cls) if f.name not in kwargs
+               and f.default is MISSING and f.default_factory is MISSING]
+    if missing:
+        raise ProblemError(f"{where or 'problem'}: missing field(s) {', '.join(missing)}")
+    return cls(**kwargs)
+
+def number(value, field_name: str, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProblemError(f"{field_name}: expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ProblemError(f"{field_name}: must be finite, got {v}")
+    if positive and v <= 0:
+        raise ProblemError(f"{field_name}: must be > 0, got {v}")
+    if nonneg and v < 0:
+        raise ProblemError(f"{field_name}: must be >= 0, got {v}")
+    return v
+
+def check_ints(settings, section: str, specs) -> None:
+    """Each (field, lo, hi) of a settings dataclass must be an integer (not a bool) in range."""
+    for name, lo, hi in specs:
+        v = getattr(settings, name)
+        if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+            raise ProblemError(f"{section}.{name}: must be an integer in [{lo}, {hi}], got {v!r}")
+
+@dataclass
+class SearchSettings:
+    """The global first stage of method=multistep: DE over chi, each row judged by the
+    energy-optimal m_f (a cheap model: one Newton solve from zero costates; on Earth-Mars its
+    ranking agrees with the fuel-optimal m_f, Spearman 0.905, and ranks the best point first),
+    then the full route on the `candidates` best distinct rows."""
+    population: int = 16
+    generations: int = 8
+    f: float = 0.8
+    cr: float = 0.7
+    seed: int = 1
+    candidates: int = 2
+
+
+def envelope_from_dict(cls, settings_cls, data, validate):
+    """A paper 001 problem (name, definition, description, method, search, dynamics) from its
+    dict: unknown and missing fields named, `search` built as settings_cls, then validate(p)."""
+    if not isinstance(data, dict):
+        raise ProblemError("problem: expected a mapping")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ProblemError(f"problem: unknown field(s) {', '.join(unknown)}")
+    d = dict(data)
+    d["search"] = build(settings_cls, d.get("search", {}), "search")
+    for k in ("name", "definition"):
+        if k not in d:
+            raise ProblemError(f"problem: missing field {k}")
+    p = cls(**d)
+    validate(p)
+    return p
+
+
+def check_search(s: SearchSettings, ints=()) -> None:
+    """The DE settings every SearchSettings has (population, generations, seed, candidates,
+    f, cr), plus ints: more (name, low, high) integer fields of a subclass."""
+    check_ints(s, "search", (("population", 5, 2000), ("generations", 0, 100000),
+                             ("seed", 0, 2**31 - 1), ("candidates", 1, 100)) + tuple(ints))
+    if not 0.0 < number(s.f, "search.f") <= 2.0:
+        raise ProblemError(f"search.f: must be in (0, 2], got {s.f}")
+    if not 0.0 <= number(s.cr, "search.cr") <= 1.0:
+        raise ProblemError(f"search.cr: must be in [0, 1], got {s.cr}")

@@ -1,0 +1,160 @@
+"""Propagation of the Cartesian indirect system for one throttle law.
+
+Bang-bang: every sign change of rho is a terminal event located inside the Taylor step
+(heyoka's polynomial root finding), so short arcs are not missed; the integration restarts
+with the throttle set from the crossing direction (downward -> u = 1, upward -> u = 0), never
+by blind toggling. Smooth laws (energy, eq. 30) integrate straight through.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import heyoka as hy
+import numpy as np
+
+from orbit_opt.dynamics import cartesian
+from orbit_opt.propagation import cartesian_integrators as integrators
+from orbit_opt.propagation.status import Status
+
+_TIME_LIMIT = hy.taylor_outcome.time_limit
+_STEP_LIMIT = hy.taylor_outcome.step_limit
+
+
+@dataclass
+class Propagation:
+    status: Status
+    y: np.ndarray                 # 14-vector at the end
+    switch_times: list = field(default_factory=list)   # internal time units from t = 0
+    initial_throttle: float = 0.0
+    t_grid: np.ndarray | None = None
+    y_grid: np.ndarray | None = None   # (len(t_grid), 14)
+    u_grid: np.ndarray | None = None   # throttle samples on t_grid
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
+
+
+class LegPropagator:
+    """One compiled integrator (copied from the template) for one (gravity, law, tol)."""
+
+    def __init__(self, gravity: str, law: str, tol: float, mu: float, thrust: float,
+                 c: float, p: float = 1.0, max_switches: int = 200, max_steps: int = 200000):
+        self.gravity, self.law, self.tol = gravity, law, tol
+        self._ta = copy.copy(integrators.integrator(gravity, law, tol))
+        self._diag = integrators.diagnostics(gravity, law)
+        self.pars = np.zeros(cartesian.N_PARS)
+        self.pars[cartesian.PAR_MU] = mu
+        self.pars[cartesian.PAR_T] = thrust
+        self.pars[cartesian.PAR_C] = c
+        self.pars[cartesian.PAR_P] = p
+        self.max_switches = max_switches
+        self.max_steps = max_steps
+        self._sync_pars()
+
+    def _sync_pars(self):
+        n = len(self._ta.pars)
+        self._ta.pars[:] = self.pars[:n]
+
+    def set_p(self, p: float):
+        self.pars[cartesian.PAR_P] = p
+        self._sync_pars()
+
+    def diagnostics(self, y, throttle: float | None = None):
+        """(H, rho, u) at y; for bang-bang, u is the optimal throttle unless given."""
+        pars = self.pars.copy()
+        if self.law == "bang_bang":
+            if throttle is None:
+                rho = self._diag(y, pars)[1]
+                throttle = 1.0 if rho < 0 else 0.0
+            pars[cartesian.PAR_THROTTLE] = throttle
+        h, rho, u = self._diag(y, pars)
+        return float(h), float(rho), float(u)
+
+    def propagate(self, y0, tf: float, t_grid=None) -> Propagation:
+        """Integrate y0 from t = 0 to tf (internal units); sample on t_grid if given."""
+        y0 = np.asarray(y0, float)
+        if not (np.all(np.isfinite(y0)) and math.isfinite(tf) and tf > 0):
+            return Propagation(Status.INVALID_INPUT, y0)
+        ta = self._ta
+        ta.time = 0.0
+        ta.state[:] = y0
+        if self.law != "bang_bang":
+            return self._propagate_smooth(y0, tf, t_grid)
+        ta.reset_cooldowns()
+        rho0 = self.diagnostics(y0)[1]
+        throttle = 1.0 if rho0 < 0 else 0.0
+        u0 = throttle
+        self.pars[cartesian.PAR_THROTTLE] = throttle
+        self._sync_pars()
+        switches, segments = [], []
+        steps, status = 0, Status.OK
+        record = t_grid is not None
+        while True:
+            t_seg = ta.time
+            oc, _, _, n, c_out, _ = ta.propagate_until(
+                tf, max_steps=max(1, self.max_steps - steps), c_output=record)
+            steps += n
+            if record:
+                segments.append((t_seg, ta.time, throttle, c_out))
+            if oc == _TIME_LIMIT:
+                break
+            if oc == _STEP_LIMIT:
+                status = Status.STEP_BUDGET
+                break
+            ev = -int(oc) - 1
+            if ev in (integrators.EV_RHO_UP, integrators.EV_RHO_DOWN):
+                new = 0.0 if ev == integrators.EV_RHO_UP else 1.0
+                if new != throttle:
+                    switches.append(ta.time)
+                    throttle = new
+                    self.pars[cartesian.PAR_THROTTLE] = throttle
+                    self._sync_pars()
+                    if len(switches) > self.max_switches:
+                        status = Status.TOO_MANY_SWITCHES
+                        break
+                continue
+            status = Status.NON_FINITE
+            break
+        y = np.array(ta.state)
+        if status == Status.OK and not np.all(np.isfinite(y)):
+            status = Status.NON_FINITE
+        out = Propagation(status, y, switches, u0)
+        if record:
+            tg = np.asarray(t_grid, float)
+            yg = np.full((len(tg), integrators.N_VAR), np.nan)
+            ug = np.full(len(tg), np.nan)
+            for a, b, thr, c in segments:
+                sel = (tg >= a) & (tg <= b)
+                if c is None or not np.any(sel):
+                    continue
+                for k in np.nonzero(sel)[0]:
+                    yg[k] = c(tg[k])
+                    ug[k] = thr
+            out.t_grid, out.y_grid, out.u_grid = tg, yg, ug
+        return out
+
+    def _propagate_smooth(self, y0, tf, t_grid) -> Propagation:
+        ta = self._ta
+        if t_grid is None:
+            oc, _, _, _, _, _ = ta.propagate_until(tf, max_steps=self.max_steps)
+            yg = None
+        else:
+            tg = np.unique(np.concatenate([[0.0], np.asarray(t_grid, float), [tf]]))
+            oc, _, _, _, _, yg_all = ta.propagate_grid(tg, max_steps=self.max_steps)
+            keep = np.isin(tg, np.asarray(t_grid, float))
+            yg = yg_all[keep]
+        y = np.array(ta.state)
+        status = Status.OK
+        if oc == _STEP_LIMIT:
+            status = Status.STEP_BUDGET
+        elif oc != _TIME_LIMIT or not np.all(np.isfinite(y)):
+            status = Status.NON_FINITE
+        out = Propagation(status, y)
+        if t_grid is not None and yg is not None:
+            out.t_grid = np.asarray(t_grid, float)
+            out.y_grid = yg
+            out.u_grid = np.array([self.diagnostics(row)[2] for row in yg])
+        return out

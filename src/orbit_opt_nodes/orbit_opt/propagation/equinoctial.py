@@ -1,0 +1,130 @@
+"""Bang-bang propagation of the MEE indirect system with exact switching events.
+
+Every sign change of the switching function S is a terminal event located by heyoka's
+Taylor-series root finding (to machine precision in time); the integration then restarts with
+the throttle set from the crossing direction (upward -> full thrust, downward -> coast), never
+by blind toggling. Guards make every evaluation finite: mass-ratio and semilatus-rectum floors
+are events too; switch count and step count are budgeted; non-finite states are reported.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import heyoka as hy
+import numpy as np
+
+from orbit_opt.dynamics.equinoctial import PAR_C, PAR_THROTTLE, PAR_U_MAX
+from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation.status import Status
+
+_TIME_LIMIT = hy.taylor_outcome.time_limit
+_STEP_LIMIT = hy.taylor_outcome.step_limit
+
+
+@dataclass
+class Arc:
+    powered: bool
+    t_start: float   # TU
+    t_end: float     # TU
+
+
+@dataclass
+class PropagationResult:
+    status: Status
+    t: float                  # time reached [TU]
+    y: np.ndarray             # state + costate at t (14)
+    arcs: list = field(default_factory=list)
+    steps: int = 0
+    segments: list = field(default_factory=list)   # (t0, t1, throttle, c_output) if recorded
+
+
+@dataclass(frozen=True)
+class GuardSettings:
+    mass_floor: float = 0.02
+    p_floor: float = 0.05          # DU
+    max_switches: int = 60
+    max_steps: int = 20000
+
+
+class MEEPropagator:
+    """One compiled integrator (copied from the per-tolerance template) for one thread."""
+
+    def __init__(self, u_max: float, c: float, tol: float, guards: GuardSettings = GuardSettings()):
+        self.guards = guards
+        self.tol = tol
+        self._ta = copy.copy(jit.mee_integrator(tol, guards.mass_floor, guards.p_floor))
+        self._ta.pars[PAR_U_MAX] = u_max
+        self._ta.pars[PAR_C] = c
+        self._diag = jit.mee_diagnostics()
+        self.u_max = u_max
+        self.c = c
+
+    def diagnostics(self, y, throttle: float | None = None):
+        """(H, S, H0, btl[3]) at a 14-vector y; H uses the optimal throttle for S if None."""
+        thr = (1.0 if self.switching(y) > 0 else 0.0) if throttle is None else throttle
+        out = self._diag(np.asarray(y, float), pars=np.array([self.u_max, self.c, thr]))
+        return out[0], out[1], out[2], out[3:6]
+
+    def switching(self, y) -> float:
+        out = self._diag(np.asarray(y, float), pars=np.array([self.u_max, self.c, 0.0]))
+        return float(out[1])
+
+    def propagate(self, y0, tf: float, record: bool = False) -> PropagationResult:
+        y0 = np.asarray(y0, float)
+        if not (np.all(np.isfinite(y0)) and math.isfinite(tf) and tf > 0):
+            return PropagationResult(Status.INVALID_INPUT, 0.0, y0)
+        ta = self._ta
+        g = self.guards
+        ta.time = 0.0
+        ta.state[:] = y0
+        ta.reset_cooldowns()
+        throttle = 1.0 if self.switching(y0) > 0 else 0.0
+        ta.pars[PAR_THROTTLE] = throttle
+        arcs = [Arc(throttle > 0, 0.0, 0.0)]
+        segments = []
+        steps = 0
+        status = Status.OK
+        while True:
+            t_seg = ta.time
+            oc, _, _, n, c_out, _ = ta.propagate_until(
+                tf, max_steps=max(1, g.max_steps - steps), c_output=record)
+            steps += n
+            if record:
+                segments.append((t_seg, ta.time, throttle, c_out))
+            if oc == _TIME_LIMIT:
+                break
+            if oc == _STEP_LIMIT:
+                status = Status.STEP_BUDGET
+                break
+            ev = -int(oc) - 1
+            if ev in (jit.EV_SWITCH_ON, jit.EV_SWITCH_OFF):
+                new = 1.0 if ev == jit.EV_SWITCH_ON else 0.0
+                if new != throttle:
+                    arcs[-1].t_end = ta.time
+                    arcs.append(Arc(new > 0, ta.time, ta.time))
+                    throttle = new
+                    ta.pars[PAR_THROTTLE] = throttle
+                    if len(arcs) > 2 * g.max_switches:
+                        status = Status.TOO_MANY_SWITCHES
+                        break
+                continue
+            if ev == jit.EV_MASS_FLOOR:
+                status = Status.MASS_FLOOR
+            elif ev == jit.EV_P_FLOOR:
+                status = Status.P_FLOOR
+            else:
+                status = Status.NON_FINITE
+            break
+        y = np.array(ta.state)
+        if status == Status.OK and not np.all(np.isfinite(y)):
+            status = Status.NON_FINITE
+        arcs[-1].t_end = ta.time
+        if arcs[0].t_end == arcs[0].t_start and len(arcs) > 1:
+            arcs.pop(0)
+        return PropagationResult(status, ta.time, y, arcs, steps, segments)
+
+    @property
+    def throttle(self) -> float:
+        return self._ta.pars[PAR_THROTTLE]

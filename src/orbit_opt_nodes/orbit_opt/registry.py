@@ -1,0 +1,95 @@
+"""Every dynamics the pipeline knows, by its "dynamics" name: how its problems load, its row
+and job kinds, and its multistep route.
+
+  "mee"                 paper 000: equinoctial elements + costates (orbit_opt.equinoctial)
+  "two_body_cartesian"  paper 001 section 4: interplanetary chains (orbit_opt.interplanetary)
+  "cr3bp"               paper 001 section 5: Earth-Moon CR3BP (orbit_opt.cr3bp)
+
+A new dynamics is a package with a `work` module (ROW_KINDS, JOB_KINDS, ROUTE) and a problem
+loader, added to the three tables below.
+"""
+from __future__ import annotations
+
+import json
+from typing import Callable
+
+import numpy as np
+
+from orbit_opt.cr3bp import work as cr3bp_work
+from orbit_opt.cr3bp.request import CR3BP, cr3bp_from_dict
+from orbit_opt.equinoctial import work as equinoctial_work
+from orbit_opt.equinoctial.problem import MEE, problem_from_dict
+from orbit_opt.errors import ProblemError
+from orbit_opt.interplanetary import work as interplanetary_work
+from orbit_opt.interplanetary.request import TWO_BODY, two_body_from_dict
+from orbit_opt.kinds import JobKind, JobResult, Route, RowKind, RowResult
+
+LOADERS: dict[str, Callable] = {MEE: problem_from_dict, TWO_BODY: two_body_from_dict,
+                                CR3BP: cr3bp_from_dict}
+# dynamics whose problems travel as a definition dict (TransferProblem.definition_json)
+DEFINITION_DYNAMICS = (TWO_BODY, CR3BP)
+ROW_KINDS: dict[str, RowKind] = {**equinoctial_work.ROW_KINDS, **interplanetary_work.ROW_KINDS,
+                                 **cr3bp_work.ROW_KINDS}
+JOB_KINDS: dict[str, JobKind] = {**equinoctial_work.JOB_KINDS, **interplanetary_work.JOB_KINDS,
+                                 **cr3bp_work.JOB_KINDS}
+# the dynamics that method=multistep solves, with what it needs of each
+ROUTES: dict[str, Route] = {TWO_BODY: interplanetary_work.ROUTE, CR3BP: cr3bp_work.ROUTE}
+
+
+def dynamics_of(problem) -> str:
+    return getattr(problem, "dynamics", MEE)
+
+
+def any_problem_from_dict(data: dict):
+    """A problem of any dynamics from its dict (the "dynamics" key picks the type; none:
+    paper 000's "mee")."""
+    if isinstance(data, dict) and data.get("dynamics", MEE) in LOADERS:
+        return LOADERS[data.get("dynamics", MEE)](data)
+    return problem_from_dict(data)
+
+
+def load_problem_file(path: str):
+    """A problem of any dynamics from a YAML (.yaml/.yml) or JSON file."""
+    with open(path) as fh:
+        text = fh.read()
+    if path.endswith((".yaml", ".yml")):
+        import yaml  # only problem files need it
+        return any_problem_from_dict(yaml.safe_load(text))
+    try:
+        return any_problem_from_dict(json.loads(text))
+    except json.JSONDecodeError as exc:
+        raise ProblemError(f"problem: invalid JSON ({exc})")
+
+
+def row_columns(kind: str, problem) -> int:
+    if kind not in ROW_KINDS:
+        raise ProblemError(f"batch.kind: unknown {kind!r}; expected one of {', '.join(ROW_KINDS)}")
+    k = ROW_KINDS[kind]
+    if k.dynamics != dynamics_of(problem):
+        raise ProblemError(f"batch.kind: {kind!r} is for {k.dynamics} problems, not "
+                           f"{dynamics_of(problem)}")
+    return k.columns(problem) if callable(k.columns) else k.columns
+
+
+def rows_full(kind: str, problem, rows: np.ndarray) -> RowResult:
+    n = row_columns(kind, problem)
+    rows = np.asarray(rows, float).reshape(-1, n)
+    return ROW_KINDS[kind].run(problem, rows)
+
+
+def rows(kind: str, problem, rows: np.ndarray) -> np.ndarray:
+    return rows_full(kind, problem, rows).values
+
+
+def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobResult:
+    if kind not in JOB_KINDS:
+        raise ProblemError(f"job: unknown {kind!r}; expected one of {', '.join(JOB_KINDS)}")
+    k = JOB_KINDS[kind]
+    if k.dynamics != dynamics_of(problem):
+        raise ProblemError(f"job: {kind!r} is for {k.dynamics} problems, not "
+                           f"{dynamics_of(problem)}")
+    n = k.parameters(problem) if callable(k.parameters) else k.parameters
+    params = np.asarray(params, float)
+    if params.shape != (n,) or not np.all(np.isfinite(params)):
+        raise ProblemError(f"parameters: job {kind!r} expects {n} finite values, got {params.size}")
+    return k.run(problem, params, on_progress or (lambda *a, **k: None))
