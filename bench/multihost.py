@@ -1,4 +1,4 @@
-"""Multi-host figures (issue 13): the scenarios of tests/test_multihost.py in network
+"""Multi-host figures (issue 13): the scenarios of tests/ros/test_multihost.py in network
 namespaces, with their measured times, and the lossy link with and without the Fast DDS
 profile config/fastdds_lossy_links.xml.
 
@@ -23,7 +23,7 @@ def run(extra_env: dict, select: str | None = None) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "figures.jsonl")
         env = dict(os.environ, MULTIHOST_FIGURES=out, **extra_env)
-        cmd = [sys.executable, "-m", "pytest", "-q", os.path.join(ROOT, "tests", "test_multihost.py")]
+        cmd = [sys.executable, "-m", "pytest", "-q", os.path.join(ROOT, "tests", "ros", "test_multihost.py")]
         if select:
             cmd += ["-k", select]
         r = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True)

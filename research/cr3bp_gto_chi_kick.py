@@ -27,7 +27,7 @@ import numpy as np
 from orbit_opt.verify import cr3bp as check
 from orbit_opt.cr3bp import store
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
-from _support import problem_of, z_of   # research/_support.py
+from orbit_opt.cr3bp.resume import gto_problem as problem_of, unknowns as z_of
 
 
 def lifted(dv0_bounds=(0.0, 0.1)):

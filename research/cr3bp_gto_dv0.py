@@ -49,7 +49,7 @@ def _end(pb):
 def local():
     import dataclasses
     from orbit_opt.cr3bp import store
-    from _support import problem_of, z_of   # research/_support.py
+    from orbit_opt.cr3bp.resume import gto_problem as problem_of, unknowns as z_of
     rec = store.load("gto-l1halo")
     base = problem_of(rec)
     chi = np.array([rec["chi"][k] for k in base.chi_names])

@@ -28,7 +28,7 @@ import numpy as np
 from orbit_opt.cr3bp import spiral, store
 from orbit_opt.cr3bp.gto import GtoToHaloProblem, kicked_x0
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
-from _support import problem_of, z_of   # research/_support.py
+from orbit_opt.cr3bp.resume import gto_problem as problem_of, unknowns as z_of
 
 OMEGA_FD = 1e-7
 

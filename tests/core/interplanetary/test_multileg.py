@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from two_body_reference import independent_rhs
 from scipy.integrate import solve_ivp
 
 from orbit_opt.ephemeris import body_state
@@ -275,26 +276,10 @@ def test_gravity_assist_transversality_and_rp_from_turn_angle():
 
 # --- stored solutions, re-propagated independently -------------------------------------------------
 
-def _independent_rhs(mu, T_kN, c_km_s):
-    """Hand-written eqs. (1), (2), (12)-(14) in km, km/s, kg, s (not the heyoka system)."""
-    def rho(y):
-        return 1.0 - c_km_s * np.linalg.norm(y[10:13]) / y[6] - y[13]
-
-    def f(t, y, u):
-        r, v, m, lr, lv = y[0:3], y[3:6], y[6], y[7:10], y[10:13]
-        rn, lvn = np.linalg.norm(r), np.linalg.norm(lv)
-        g = -mu * r / rn ** 3
-        acc = -(T_kN * u / m) * lv / lvn
-        dlr = mu / rn ** 3 * lv - 3 * mu * (r @ lv) / rn ** 5 * r
-        return np.concatenate([v, g + acc, [-T_kN * u / c_km_s], dlr, -lr,
-                               [-T_kN * u * lvn / m ** 2]])
-    return f, rho
-
-
 def _propagate(rec, leg):
     sc = rec["spacecraft"]
     T_kN, c = sc["thrust_n"] / 1000.0, sc["isp_s"] * sc["g0_m_s2"] / 1000.0
-    f, rho = _independent_rhs(rec["mu_sun_km3_s2"], T_kN, c)
+    f, rho = independent_rhs(rec["mu_sun_km3_s2"], T_kN, c)
     y = np.array(leg["x0"] + leg["lambda0"], float)
     t, tf = 0.0, (leg["t1_mjd2000"] - leg["t0_mjd2000"]) * DAY
     u = 1.0 if rho(y) < 0 else 0.0

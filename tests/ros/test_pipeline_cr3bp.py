@@ -24,7 +24,7 @@ from orbit_opt_msgs import srv as S
 from orbit_opt_nodes import convert, report
 
 import rosutil
-from test_cr3bp_transfer import _check_stored, ref_halo_state, ref_propagate
+from cr3bp_reference import check_stored, ref_halo_state, ref_propagate
 
 L1L2 = "paper001-l1halo-l2halo"
 USER = "user-l1l2-box"
@@ -185,7 +185,7 @@ def test_gto_case_is_requestable_and_a_tiny_budget_ends_with_a_verified_record_o
     assert res.status == M.TransferResult.STATUS_SUCCESS, res.error
     rec = json.loads(res.solution_json)
     assert rec["departure"]["type"] == "gto" and rec["spiral"]["duration"] > 0
-    from test_cr3bp_transfer import ref_propagate_legs, ref_spiral
+    from cr3bp_reference import ref_propagate_legs, ref_spiral
     s_end = ref_spiral(rec, rec["spiral"]["duration"])       # the spiral ends where the leg starts
     assert np.max(np.abs(s_end[:6] - np.array(rec["legs"][0]["x0"][:6]))) < 1e-8
     y, sw, node_gap = ref_propagate_legs(rec)
@@ -278,7 +278,7 @@ def test_circular_problem_with_a_kick_is_defined_and_requestable(graph):
     assert list(rec["chi"])[5:] == ["dv0_km_s", "alpha0", "delta0"]
     assert 0.0 <= rec["departure"]["dv0_km_s"] <= 0.06
     assert rec["legs"][0]["x0"][:6] == rec["departure"]["state"]
-    _check_stored(rec)
+    check_stored(rec)
 
 
 @pytest.mark.parametrize("value", [[-0.1, 0.2], [0.3, 0.1], [0.0, 9.0]])

@@ -10,8 +10,7 @@ import rclpy
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-INSTALL = os.path.join(ROOT, "ros_ws", "install")
+from paths import INSTALL, ROOT  # noqa: F401 (ROOT: the tests' working directory)
 LIBEXEC = os.path.join(INSTALL, "orbit_opt_nodes", "lib", "orbit_opt_nodes")
 
 # One private domain per test session, so parallel runs never see each other's graphs.

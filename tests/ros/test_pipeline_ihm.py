@@ -13,6 +13,7 @@ from orbit_opt_msgs import srv as S
 from orbit_opt_msgs.action import SolveTransfer
 
 import rosutil
+from paths import SUPPORT
 from rosutil import SHORT
 
 
@@ -106,7 +107,7 @@ def test_rogue_evaluator_cannot_change_the_result(graph, reference):
     sub = graph.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 50)
     log = open(graph.tmp / "evaluator_rogue.log", "w")
     graph.procs["evaluator_rogue"] = subprocess.Popen(
-        [sys.executable, os.path.join(os.path.dirname(__file__), "rogue_evaluator.py"),
+        [sys.executable, os.path.join(SUPPORT, "rogue_evaluator.py"),
          "--ros-args", "-r", "__node:=evaluator_rogue"], env=rosutil.ros_env(), stdout=log,
         stderr=subprocess.STDOUT, start_new_session=True)
     try:

@@ -2,7 +2,7 @@
 candidate's chi, the energy solution is walked toward the TOF upper bound and the fuel start
 tried after each step.
 
-The candidate (tests/data/cr3bp_circular_tof_walk_candidate.json) is a DE candidate of the
+The candidate (tests/support/data/cr3bp_circular_tof_walk_candidate.json) is a DE candidate of the
 circular case (search seed 7) whose fuel start fails at its own TOF (45.30 d) and converges
 at 46.48 d, two steps on (measured 2026-12-15); the route then reaches bang-bang."""
 import json
@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import DATA
 
 from orbit_opt import catalogue
 from orbit_opt.verify import cr3bp as check
@@ -18,7 +19,7 @@ from orbit_opt.cr3bp import tof_walk
 from orbit_opt.cr3bp.leg import RouteOptions
 from orbit_opt.cr3bp import work as cr3bp_work
 
-CAND = json.loads((Path(__file__).parent / "data" /
+CAND = json.loads((Path(DATA) /
                    "cr3bp_circular_tof_walk_candidate.json").read_text())
 
 

@@ -1,6 +1,6 @@
 """Paper 001 section 5.5.2 (GTO -> spiral -> L1 halo): the spiral, the omega search, the
 multiple-shooting leg, the GTO definition's validation. The stored solution itself is checked
-by tests/test_cr3bp_transfer.py::test_stored_gto_l1halo_meets_boundary_conditions."""
+by tests/core/cr3bp/test_transfer.py::test_stored_gto_l1halo_meets_boundary_conditions."""
 import math
 import os
 
@@ -8,14 +8,16 @@ import numpy as np
 import pytest
 
 from orbit_opt.cr3bp import EARTH_MOON, spiral, store
+from orbit_opt.cr3bp.definition import from_definition, to_definition
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.cr3bp.leg import LegSolver
-from orbit_opt.spacecraft import Spacecraft
-from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point
 from orbit_opt.cr3bp.omega_search import OmegaSearchOptions, search_omega
 from orbit_opt.cr3bp.problem import HaloToHaloProblem
-from orbit_opt.cr3bp.definition import from_definition, to_definition
+from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
+from orbit_opt.spacecraft import Spacecraft
+
+from cr3bp_reference import gto_def, problem_of, stored_gto, z_of
 
 C = EARTH_MOON
 MU = C.mu
@@ -129,46 +131,14 @@ def test_multiple_shooting_reproduces_single_shooting_l1l2():
         assert np.allclose(J[:, j], col, rtol=1e-4, atol=1e-6)
 
 
-def _stored_gto():
-    path = store.solution_path("gto-l1halo")
-    if not os.path.exists(path):
-        pytest.skip("no stored GTO -> L1 solution")
-    return store.load("gto-l1halo")
-
-
-def _problem_of(rec):
-    d = rec["problem"]
-    sc = rec["spacecraft"]
-    return GtoToHaloProblem(spacecraft=Spacecraft(sc["m0_kg"], sc["thrust_n"], sc["isp_s"]),
-                            perigee_altitude_km=d["perigee_altitude_km"],
-                            apogee_radius_km=d["apogee_radius_km"],
-                            omega=rec["departure"]["omega"], tau_max=d["tau_max"],
-                            tof_days=tuple(d["tof_days"]), segments=d["segments"])
-
-
-def _z_of(rec):
-    m0 = rec["spacecraft"]["m0_kg"]
-    parts = []
-    for k, leg in enumerate(rec["legs"]):
-        lam = np.array(leg["lambda0"], float)
-        lam[:6] /= m0
-        if k == 0:
-            parts.append(lam)
-        else:
-            x = np.array(leg["x0"], float)
-            x[6] /= m0
-            parts.append(np.concatenate([x, lam]))
-    return np.concatenate(parts)
-
-
 def test_stored_gto_leg_is_a_bang_bang_root_and_its_costate_gradient_is_right():
-    rec = _stored_gto()
-    pb = _problem_of(rec)
+    rec = stored_gto()
+    pb = problem_of(rec)
     chi = np.array([rec["chi"][k] for k in pb.chi_names])
     x0, xf, tof = pb.boundary(chi)
     assert np.allclose(x0[:6], rec["legs"][0]["x0"][:6], atol=1e-12)
     leg = pb.leg_solver()
-    r = leg.bang_bang(x0, xf, tof, _z_of(rec))
+    r = leg.bang_bang(x0, xf, tof, z_of(rec))
     assert r.converged and r.m_f * pb.spacecraft.m0_kg == pytest.approx(rec["m_f_kg"], abs=1e-7)
     ev = ChiEvaluator(pb, leg=leg)
     g = ev.costate_gradient(chi, r)
@@ -183,28 +153,13 @@ def test_stored_gto_leg_is_a_bang_bang_root_and_its_costate_gradient_is_right():
         assert g[j] == pytest.approx((rp.m_f - rm.m_f) / (2 * h), rel=1e-4, abs=1e-8)
 
 
-# ------------------------------------------------------------------------------ validation
-
-def _gto_def(problem=None, **edits):
-    """A GTO definition (default: the paper's case named user-gto) with edits: a__b=v sets
-    d[a][b] = v."""
-    d = to_definition(problem or GtoToHaloProblem(name="user-gto"))
-    for path, v in edits.items():
-        node = d
-        keys = path.split("__")
-        for k in keys[:-1]:
-            node = node[k]
-        node[keys[-1]] = v
-    return d
-
-
 def test_gto_definition_round_trip():
-    p = from_definition(_gto_def())
+    p = from_definition(gto_def())
     assert isinstance(p, GtoToHaloProblem)
     assert p.perigee_altitude_km == 400.0 and p.apogee_radius_km == 42164.0
     assert p.omega is None and p.tau_s_bounds == (0.0, 18.39)
     assert p.tau_h_bounds[1] == pytest.approx(2.745919365504919, rel=1e-9)
-    assert to_definition(p) == _gto_def()
+    assert to_definition(p) == gto_def()
 
 
 @pytest.mark.parametrize("edits, expect", [
@@ -229,5 +184,5 @@ def test_gto_definition_round_trip():
 ])
 def test_bad_gto_definitions_are_rejected_naming_the_field(edits, expect):
     with pytest.raises(ValueError) as e:
-        from_definition(_gto_def(**edits))
+        from_definition(gto_def(**edits))
     assert expect in str(e.value), str(e.value)

@@ -17,6 +17,7 @@ import pytest
 
 import netns
 import rosutil
+from paths import SUPPORT
 from rosutil import CONT_SHORT
 
 REASON = netns.available()
@@ -28,7 +29,7 @@ DE_RUN = ["method=ihm", "de.population=40", "de.max_generations=200", "de.seed=7
 # on the lossy link every lost frame waits for a DDS repair (heartbeat period 3 s): fewer rows
 LOSSY_RUN = ["method=ihm", "de.population=40", "de.max_generations=8", "de.seed=7",
              "refinement.candidates=2"]
-CLIENT = os.path.join(os.path.dirname(__file__), "multihost_client.py")
+CLIENT = os.path.join(SUPPORT, "multihost_client.py")
 OUTAGE_S = 30.0
 
 

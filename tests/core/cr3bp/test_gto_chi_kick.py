@@ -13,8 +13,8 @@ from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
 from orbit_opt.cr3bp.definition import from_definition, to_definition
 
-from test_cr3bp_gto import _problem_of, _stored_gto, _z_of
-from test_cr3bp_transfer import _check_stored
+from cr3bp_reference import problem_of, stored_gto, z_of
+from cr3bp_reference import check_stored
 
 C = EARTH_MOON
 KM_S = C.time_s / C.length_km           # 1 km/s in L/TU
@@ -25,12 +25,12 @@ STORED_M_F = 902.3656                   # kg, the stored no-kick solution (round
 def lifted():
     """The stored no-kick solution lifted to the kick-in-chi mode with dv0 = 0 (its omega
     given), the bang-bang re-solved from its costates."""
-    rec = _stored_gto()
-    base = _problem_of(rec)
+    rec = stored_gto()
+    base = problem_of(rec)
     pk = dataclasses.replace(base, dv0_bounds_km_s=(0.0, 0.1), dv0_in_chi=True)
     chi3 = np.array([rec["chi"][k] for k in base.chi_names])
     chi = np.r_[chi3, 0.0, 0.0, 0.0]
-    r = pk.leg_solver().bang_bang(*pk.boundary(chi), _z_of(rec))
+    r = pk.leg_solver().bang_bang(*pk.boundary(chi), z_of(rec))
     assert r.converged
     return rec, base, pk, chi, r
 
@@ -146,7 +146,7 @@ def test_its_record_passes_the_checks(optimised):
     assert out["chi"]["dv0_km_s"] == float(o.chi[3])
     assert out["problem"]["dv0_in_chi"] is True
     assert check_record(out) == []
-    _check_stored(out)
+    check_stored(out)
     # the checker sees a wrong kick magnitude
     bad = dict(out, departure=dict(dep, dv0_km_s=dep["dv0_km_s"] * 1.01))
     assert check_record(bad)

@@ -15,8 +15,8 @@ from orbit_opt.cr3bp.omega_search import search_omega
 from orbit_opt.cr3bp.definition import from_definition, to_definition
 from orbit_opt.cr3bp.problem import kick_direction
 
-from test_cr3bp_gto import _gto_def, _problem_of, _stored_gto, _z_of
-from test_cr3bp_transfer import _check_stored
+from cr3bp_reference import gto_def, problem_of, stored_gto, z_of
+from cr3bp_reference import check_stored
 
 C = EARTH_MOON
 MU = C.mu
@@ -29,7 +29,7 @@ TAU_SHORT = 5.0                          # TU: a short spiral keeps the searches
 def test_kick_off_reproduces_todays_omega_definition_and_records():
     """The default problem (dv0_bounds_km_s = (0, 0)) gives the stored solution's omega,
     departure, spiral and problem blocks exactly, and the catalogue definition as before."""
-    rec = _stored_gto()
+    rec = stored_gto()
     p = GtoToHaloProblem(name=rec["problem"]["name"])
     assert p.dv0_bounds_km_s == (0.0, 0.0) and not p.kick and p.dv0_kick is None
     assert p.kick_value == (0.0, 0.0, 0.0) and p.departure_search() is None
@@ -144,13 +144,13 @@ def kicked_record():
     """The stored GTO extremal with a 1 cm/s kick (alpha0 0.3, delta0 0.2) at its perigee,
     given (dv0_kick), the leg's bang-bang solved from the stored costates (the spiral end
     moves by ~2000 km: a kick of 0.1 m/s is already out of Newton's reach there)."""
-    rec = _stored_gto()
-    base = _problem_of(rec)
+    rec = stored_gto()
+    base = problem_of(rec)
     pb = dataclasses.replace(base, dv0_bounds_km_s=(0.0, 0.1), dv0_kick=(1e-5, 0.3, 0.2))
     chi = np.array([rec["chi"][k] for k in pb.chi_names])
     x0, xf, tof = pb.boundary(chi)
     assert np.max(np.abs(x0[:6] - base.boundary(chi)[0][:6])) > 1e-3     # it moved
-    r = pb.leg_solver().bang_bang(x0, xf, tof, _z_of(rec))
+    r = pb.leg_solver().bang_bang(x0, xf, tof, z_of(rec))
     assert r.converged
     return pb, store.build_record(pb, chi, r)
 
@@ -162,7 +162,7 @@ def test_kicked_record_passes_the_checks(kicked_record):
     assert rec["spiral"]["state0"] == dep["state"] != dep["gto_perigee_state"]
     assert rec["problem"]["dv0_kick"] == [1e-5, 0.3, 0.2]
     assert check_record(rec) == []
-    _check_stored(rec)
+    check_stored(rec)
 
 
 def test_kicked_record_fails_when_the_kick_is_not_subtracted(kicked_record):
@@ -173,7 +173,7 @@ def test_kicked_record_fails_when_the_kick_is_not_subtracted(kicked_record):
     why = check_record(dict(rec, departure=plain))
     assert any("vis-viva" in w for w in why), why
     with pytest.raises(AssertionError):
-        _check_stored(dict(rec, departure=plain))
+        check_stored(dict(rec, departure=plain))
     # a wrong magnitude, a direction that is not its (alpha0, delta0), a missing pre-kick state
     bad = [dict(dep, dv0_km_s=2e-5),
            dict(dep, dv0_direction=dict(dep["dv0_direction"], alpha0=0.31)),
@@ -188,7 +188,7 @@ def test_kicked_record_fails_when_the_kick_is_not_subtracted(kicked_record):
 # ---------------------------------------------------------------------------- definitions
 
 def _def(**edits):
-    return _gto_def(GtoToHaloProblem(name="user-gto-kick", dv0_bounds_km_s=(0.0, 0.1)), **edits)
+    return gto_def(GtoToHaloProblem(name="user-gto-kick", dv0_bounds_km_s=(0.0, 0.1)), **edits)
 
 
 def test_kick_definition_round_trip():

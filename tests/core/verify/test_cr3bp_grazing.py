@@ -10,11 +10,11 @@ import numpy as np
 
 from orbit_opt.verify import cr3bp as check
 
-HERE = os.path.dirname(__file__)
+from paths import DATA
 
 
 def _rec():
-    with open(os.path.join(HERE, "data", "cr3bp_grazing_arc.json")) as f:
+    with open(os.path.join(DATA, "cr3bp_grazing_arc.json")) as f:
         return json.load(f)
 
 

@@ -12,7 +12,7 @@ from orbit_opt.cr3bp.nlp import ChiEvaluator, Point
 from orbit_opt.cr3bp.problem import CircularToHaloProblem, circular_state, kick_direction
 from orbit_opt.cr3bp.definition import from_definition, to_definition
 
-from test_cr3bp_transfer import _check_stored, stored
+from cr3bp_reference import check_stored, stored
 
 MU = EARTH_MOON.mu
 KM_S = EARTH_MOON.time_s / EARTH_MOON.length_km       # 1 km/s in L/TU
@@ -133,7 +133,7 @@ def test_kick_costate_gradient_matches_differences_and_record_checks(stored_star
     rec = store.build_record(ON, chi, r)
     assert rec["legs"][0]["x0"][:6] == rec["departure"]["state"]
     assert check_record(rec) == []
-    _check_stored(rec)
+    check_stored(rec)
     bad = dict(rec, departure=dict(rec["departure"], dv0_km_s=0.03))
     assert any("circular" in w or "impulse" in w for w in check_record(bad))
 
