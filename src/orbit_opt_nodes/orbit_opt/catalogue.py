@@ -21,11 +21,34 @@ def _all_dicts() -> list[dict]:
 
 
 def builtin_names() -> list[str]:
+    """The names of the built-in problems of both papers, in catalogue order.
+
+    Returns
+    -------
+    list of str
+        Paper 000's cases, then paper 001's two-body and CR3BP cases.
+    """
     return [d["name"] for d in _all_dicts()]
 
 
 def builtin(name: str):
-    """The built-in problem `name` (any dynamics), validated."""
+    """The built-in problem `name` (any dynamics), validated.
+
+    Parameters
+    ----------
+    name : str
+        A name from builtin_names() (e.g. DEFAULT_PROBLEM, "paper000-global").
+
+    Returns
+    -------
+    Problem | TwoBodyProblem | CR3BPProblem
+        The problem, loaded by registry.any_problem_from_dict.
+
+    Raises
+    ------
+    ProblemError
+        For an unknown name; the message lists the known ones.
+    """
     for d in _all_dicts():
         if d["name"] == name:
             return any_problem_from_dict(d)
@@ -33,4 +56,11 @@ def builtin(name: str):
 
 
 def builtin_all() -> list:
+    """Every built-in problem, validated, in builtin_names() order.
+
+    Returns
+    -------
+    list of Problem | TwoBodyProblem | CR3BPProblem
+        One problem per catalogue entry.
+    """
     return [any_problem_from_dict(d) for d in _all_dicts()]

@@ -37,19 +37,66 @@ ROUTES: dict[str, Route] = {TWO_BODY: interplanetary_work.ROUTE, CR3BP: cr3bp_wo
 
 
 def dynamics_of(problem) -> str:
+    """The dynamics name of a problem: its `dynamics` attribute, or "mee" (paper 000) without one.
+
+    Parameters
+    ----------
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        A validated problem of any dynamics.
+
+    Returns
+    -------
+    str
+        A key of LOADERS ("mee", "two_body_cartesian" or "cr3bp").
+    """
     return getattr(problem, "dynamics", MEE)
 
 
 def any_problem_from_dict(data: dict):
     """A problem of any dynamics from its dict (the "dynamics" key picks the type; none:
-    paper 000's "mee")."""
+    paper 000's "mee").
+
+    Parameters
+    ----------
+    data : dict
+        The problem as plain data (a problem file or the wire's JSON, already parsed); an
+        unknown "dynamics" value is passed to paper 000's loader, which names the field.
+
+    Returns
+    -------
+    Problem | TwoBodyProblem | CR3BPProblem
+        The validated problem.
+
+    Raises
+    ------
+    ProblemError
+        On any invalid field; the message names it.
+    """
     if isinstance(data, dict) and data.get("dynamics", MEE) in LOADERS:
         return LOADERS[data.get("dynamics", MEE)](data)
     return problem_from_dict(data)
 
 
 def load_problem_file(path: str):
-    """A problem of any dynamics from a YAML (.yaml/.yml) or JSON file."""
+    """A problem of any dynamics from a YAML (.yaml/.yml) or JSON file.
+
+    Parameters
+    ----------
+    path : str
+        The file; the suffix .yaml or .yml selects YAML, anything else is read as JSON.
+
+    Returns
+    -------
+    Problem | TwoBodyProblem | CR3BPProblem
+        The validated problem (any_problem_from_dict).
+
+    Raises
+    ------
+    ProblemError
+        On invalid JSON or any invalid field.
+    OSError
+        When the file cannot be read.
+    """
     with open(path) as fh:
         text = fh.read()
     if path.endswith((".yaml", ".yml")):
@@ -62,6 +109,25 @@ def load_problem_file(path: str):
 
 
 def row_columns(kind: str, problem) -> int:
+    """The number of columns a row of `kind` has for this problem (the row's input width).
+
+    Parameters
+    ----------
+    kind : str
+        A row kind, a key of ROW_KINDS.
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        The problem the rows belong to; its dynamics must be the kind's.
+
+    Returns
+    -------
+    int
+        Columns per row (RowKind.columns, evaluated on the problem if it is a function).
+
+    Raises
+    ------
+    ProblemError
+        For an unknown kind, or a kind of another dynamics than the problem's.
+    """
     if kind not in ROW_KINDS:
         raise ProblemError(f"batch.kind: unknown {kind!r}; expected one of {', '.join(ROW_KINDS)}")
     k = ROW_KINDS[kind]
@@ -72,16 +138,85 @@ def row_columns(kind: str, problem) -> int:
 
 
 def rows_full(kind: str, problem, rows: np.ndarray) -> RowResult:
+    """Run a batch of rows of `kind` on the problem: every output, status and residual.
+
+    Parameters
+    ----------
+    kind : str
+        A row kind, a key of ROW_KINDS.
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        The problem the rows belong to.
+    rows : array (n, k) or (n * k,)
+        The rows, in the kind's column order (k = row_columns(kind, problem)); a flat array is
+        reshaped to k columns.
+
+    Returns
+    -------
+    RowResult
+        The kind's outputs for every row, each row computed on its own.
+
+    Raises
+    ------
+    ProblemError
+        For an unknown kind or one of another dynamics.
+    """
     n = row_columns(kind, problem)
     rows = np.asarray(rows, float).reshape(-1, n)
     return ROW_KINDS[kind].run(problem, rows)
 
 
 def rows(kind: str, problem, rows: np.ndarray) -> np.ndarray:
+    """Run a batch of rows of `kind` on the problem: only the outputs (rows_full(...).values).
+
+    Parameters
+    ----------
+    kind : str
+        A row kind, a key of ROW_KINDS.
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        The problem the rows belong to.
+    rows : array (n, k) or (n * k,)
+        The rows, in the kind's column order (k = row_columns(kind, problem)).
+
+    Returns
+    -------
+    array (n, m)
+        The kind's m outputs per row.
+
+    Raises
+    ------
+    ProblemError
+        For an unknown kind or one of another dynamics.
+    """
     return rows_full(kind, problem, rows).values
 
 
 def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobResult:
+    """Run one job of `kind` on the problem (a polish, a family trace, a paper 001 route).
+
+    Parameters
+    ----------
+    kind : str
+        A job kind, a key of JOB_KINDS.
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        The problem the job belongs to; its dynamics must be the kind's.
+    params : array (n,)
+        The job's parameters (n = JobKind.parameters, evaluated on the problem if it is a
+        function), all finite; for a route job, chi in its chi_names order (plus warm values).
+    on_progress : callable, optional
+        on_progress(stage, index, values, note="") for each stage the job publishes; default:
+        ignored.
+
+    Returns
+    -------
+    JobResult
+        The job's chi, evaluation, named values, note and (paper 001) stored-solution record.
+
+    Raises
+    ------
+    ProblemError
+        For an unknown kind, one of another dynamics, or params of the wrong length or not
+        finite.
+    """
     if kind not in JOB_KINDS:
         raise ProblemError(f"job: unknown {kind!r}; expected one of {', '.join(JOB_KINDS)}")
     k = JOB_KINDS[kind]

@@ -16,7 +16,24 @@ from orbit_opt.errors import ProblemError
 @dataclass(frozen=True)
 class Spacecraft:
     """Initial mass m0 [kg], maximum thrust T_max [N] and specific impulse Isp [s] with the
-    standard gravity g0 [m/s^2] it is quoted with; c = Isp g0 is the exhaust velocity."""
+    standard gravity g0 [m/s^2] it is quoted with; c = Isp g0 is the exhaust velocity.
+
+    Parameters
+    ----------
+    m0_kg : float
+        Initial mass m0 [kg].
+    thrust_n : float
+        Maximum thrust T_max [N].
+    isp_s : float
+        Specific impulse Isp [s].
+    g0_m_s2 : float, optional
+        Standard gravity the Isp is quoted with [m/s^2]; default G0_M_S2 = 9.80665.
+
+    Raises
+    ------
+    ProblemError
+        When a field is not a positive finite number (a bool is not a number here).
+    """
     m0_kg: float
     thrust_n: float
     isp_s: float

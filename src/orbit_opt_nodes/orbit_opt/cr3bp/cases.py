@@ -10,14 +10,23 @@ from orbit_opt.cr3bp.request import CR3BP
 
 def catalogue_entries() -> list[dict]:
     """Paper 001 section 5.5's Earth-Moon cases from their search spaces (no first guess),
-    as catalogue dicts (cr3bp.request.cr3bp_from_dict's input)."""
+    as catalogue dicts (cr3bp.request.cr3bp_from_dict's input).
+
+    Returns
+    -------
+    list of dict
+        name, definition (definition.to_definition), dynamics "cr3bp", the search settings
+        measured to reach the optimum, and a description, for L1 -> L2 halo, circular -> L1
+        halo and GTO -> L1 halo.
+    """
     l1l2 = to_definition(HaloToHaloProblem(name="paper001-l1halo-l2halo"))
     circ = to_definition(CircularToHaloProblem(name="paper001-circular-l1halo"))
     gto = to_definition(GtoToHaloProblem(name="paper001-gto-l1halo"))
     return [
         # trust box 0.0075 / 3 halvings: from the same bang-bang start 997.7910 kg in 166
-        # NLP evaluations (9 s) against 997.7874 kg in 244 (23 s) with 0.005 / 6
-        # (docs/research-log/cr3bp-halo.md#through-the-pipeline-issue-12-orbit-opt-request-paper001-l1halo-l2halo); 0.02 was worse (997.7642)
+        # NLP evaluations (9 s) against 997.7874 kg in 244 (23 s) with 0.005 / 6; 0.02 was
+        # worse (997.7642) (docs/research-log/cr3bp-halo.md, "Through the pipeline (issue
+        # 12)")
         dict(name=l1l2["name"], definition=l1l2, dynamics=CR3BP,
              search=dict(nlp_radius=0.0075, nlp_halvings=3),
              description="Paper 001 section 5.5.3, Tables 9-10: L1 -> L2 halo (A_z 8000 km), "

@@ -1,7 +1,9 @@
 """CR3BP transfer problems <-> their definition dicts (the problem file's and the wire's
 `definition`): spacecraft kg / N / s, halos by libration point and A_z km, TOF bounds in days,
-phases in TU, angles in rad. from_definition picks the problem type by `departure.type`
-(halo, circular, gto); every error names the field (`definition.departure.az_km: ...`)."""
+phases in TU, angles in rad. from_definition picks the problem type by `type`
+(halo_to_halo, circular_to_halo, gto_to_halo); every error names the field
+(`definition.departure.az_km: ...`).
+"""
 from __future__ import annotations
 
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
@@ -58,14 +60,27 @@ def _halo_from(d, where):
 
 def optional_definition_keys(d: dict) -> dict:
     """Definition keys left out while off, with their "off" values, for this departure type
-    (so that `definition.<key>=...` overrides can switch them on)."""
+    (so that `definition.<key>=...` overrides can switch them on).
+
+    Parameters
+    ----------
+    d : dict
+        A definition (its "type" is read).
+
+    Returns
+    -------
+    dict
+        gto_to_halo: dv0_bounds_km_s [0, 0] and dv0_in_chi False; circular_to_halo:
+        dv0_bounds_km_s [0, 0]; otherwise {}.
+    """
     if d.get("type") == "gto_to_halo":
         return {"dv0_bounds_km_s": [0.0, 0.0], "dv0_in_chi": False}
     return {"dv0_bounds_km_s": [0.0, 0.0]} if d.get("type") == "circular_to_halo" else {}
 
 def from_definition(d: dict):
-    """HaloToHaloProblem or CircularToHaloProblem from a plain dict (JSON), the Earth-Moon
-    system (EARTH_MOON constants). ValueError naming the field (dotted path) on bad input.
+    """HaloToHaloProblem, CircularToHaloProblem or GtoToHaloProblem from a plain dict (JSON),
+    the Earth-Moon system (EARTH_MOON constants). ValueError naming the field (dotted path) on
+    bad input.
 
       {"type": "halo_to_halo", "name", "spacecraft": {m0_kg, thrust_n, isp_s},
        "departure": {libration_point, az_km, branch}, "arrival": {...},
@@ -73,6 +88,22 @@ def from_definition(d: dict):
       {"type": "circular_to_halo", "name", "spacecraft", "r0_km", "arrival", "tof_days",
        "omega_bounds", "inc_bounds", "theta_bounds" (rad), "tau_h_bounds" (TU) | null,
        "dv0_bounds_km_s" (the initial kick's magnitude, km/s; absent or [0, 0] = none)}
+      {"type": "gto_to_halo", ...}: see _gto_from_definition.
+
+    Parameters
+    ----------
+    d : dict
+        The definition (spacecraft kg / N / s, A_z km, TOF days, phases TU, angles rad).
+
+    Returns
+    -------
+    HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
+        The validated problem (its halos computed).
+
+    Raises
+    ------
+    ValueError
+        On any unknown, missing or invalid field; the message starts with its dotted path.
     """
     if not isinstance(d, dict):
         raise ValueError(f"definition: expected a mapping, got {type(d).__name__}")
@@ -174,7 +205,19 @@ def _halo_dict(h):
     return dict(libration_point=h.libration_point, az_km=float(h.az_km), branch=h.branch)
 
 def to_definition(p) -> dict:
-    """The plain dict from_definition reads (bounds as given or defaulted)."""
+    """The plain dict from_definition reads (bounds as given or defaulted).
+
+    Parameters
+    ----------
+    p : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
+        The problem.
+
+    Returns
+    -------
+    dict
+        Its definition; options that are off (the kick) are left out, so older definitions
+        round-trip unchanged.
+    """
     if type(p).__name__ == "GtoToHaloProblem":
         dep = dict(type="gto", perigee_altitude_km=float(p.perigee_altitude_km),
                    apogee_radius_km=float(p.apogee_radius_km), omega=p.omega,

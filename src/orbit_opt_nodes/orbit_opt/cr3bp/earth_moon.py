@@ -7,7 +7,7 @@ m_E + m_M, time unit 1/omega with omega the Moon's angular rate, so mu = m_M / (
 Sources of the default numbers:
 - mu = 1 / (1 + EMRAT) with EMRAT = 81.30056, the Earth/Moon mass ratio of JPL DE405.
   This gives mu = 0.01215058560962404, the value that reproduces paper 001's Table 9 halo
-  periods (2.7459 TU at L1, 3.4086 TU at L2, A_z = 8000 km; see tests/test_cr3bp_halo.py).
+  periods (2.7459 TU at L1, 3.4086 TU at L2, A_z = 8000 km; see tests/core/cr3bp/test_halo.py).
 - L = 384 400 km, the mean Earth-Moon distance used throughout the CR3BP literature.
 - Time unit, two choices (the paper does not print its own):
   * "kepler" (default): TU = sqrt(L^3 / (GM_E + GM_M)) = 375 190.26 s, with
@@ -45,7 +45,24 @@ LIBRATION_POINTS = ("L1", "L2", "L3", "L4", "L5")
 
 @dataclass(frozen=True)
 class SystemConstants:
-    """A CR3BP system: mass parameter mu (eq. 35), length unit [km] and time unit [s]."""
+    """A CR3BP system: mass parameter mu (eq. 35), length unit [km] and time unit [s].
+
+    Parameters
+    ----------
+    mu : float
+        m2 / (m1 + m2), in (0, 0.5).
+    length_km : float
+        Length unit L [km] (the primaries' distance).
+    time_s : float
+        Time unit TU [s].
+    name : str, optional
+        A label (e.g. "earth-moon/kepler").
+
+    Raises
+    ------
+    ValueError
+        When a number is not positive and finite, or mu >= 0.5.
+    """
     mu: float
     length_km: float
     time_s: float
@@ -72,29 +89,115 @@ class SystemConstants:
         return self.length_km * 1000.0 / self.time_s ** 2
 
     def thrust(self, sc) -> float:
-        """A spacecraft's T_max in m0 L / TU^2."""
+        """A spacecraft's T_max in m0 L / TU^2.
+
+        Parameters
+        ----------
+        sc : Spacecraft
+            thrust_n [N], m0_kg [kg].
+
+        Returns
+        -------
+        float
+            T_max / m0 in L / TU^2.
+        """
         return sc.thrust_n / sc.m0_kg / self.accel_m_s2
 
     def exhaust_velocity(self, sc) -> float:
-        """A spacecraft's c = Isp g0 in L / TU."""
+        """A spacecraft's c = Isp g0 in L / TU.
+
+        Parameters
+        ----------
+        sc : Spacecraft
+            isp_s [s], g0_m_s2 [m/s^2].
+
+        Returns
+        -------
+        float
+            c [L/TU].
+        """
         return sc.isp_s * sc.g0_m_s2 / 1000.0 / self.speed_km_s
 
     def days_to_tu(self, days: float) -> float:
+        """Days -> TU.
+
+        Parameters
+        ----------
+        days : float
+            A duration [d].
+
+        Returns
+        -------
+        float
+            The same duration [TU].
+        """
         return days * DAY_S / self.time_s
 
     def tu_to_days(self, tu: float) -> float:
+        """TU -> days.
+
+        Parameters
+        ----------
+        tu : float
+            A duration [TU].
+
+        Returns
+        -------
+        float
+            The same duration [d].
+        """
         return tu * self.time_s / DAY_S
 
     def km_to_lu(self, km: float) -> float:
+        """km -> L.
+
+        Parameters
+        ----------
+        km : float
+            A length [km].
+
+        Returns
+        -------
+        float
+            The same length [L].
+        """
         return km / self.length_km
 
     def libration_point(self, name: str) -> np.ndarray:
-        """Position [x, y, z] (nondimensional, synodic frame) of L1..L5."""
+        """Position [x, y, z] (nondimensional, synodic frame) of L1..L5.
+
+        Parameters
+        ----------
+        name : str
+            "L1" .. "L5".
+
+        Returns
+        -------
+        array (3,)
+            The position [L].
+        """
         return libration_point(self.mu, name)
 
 
 def earth_moon(time_unit: str = "kepler") -> SystemConstants:
-    """The Earth-Moon system of paper 001; time_unit "kepler" (default) or "sidereal"."""
+    """The Earth-Moon system of paper 001; time_unit "kepler" (default) or "sidereal".
+
+    Parameters
+    ----------
+    time_unit : str, optional
+        "kepler": TU = sqrt(L^3 / (GM_E + GM_M)) = 375 190.26 s; "sidereal": sidereal month /
+        (2 pi) = 375 699.8 s (module docstring).
+
+    Returns
+    -------
+    SystemConstants
+        mu = 1 / (1 + EMRAT_DE405), L = 384 400 km and the chosen TU.
+
+    Raises
+    ------
+    ValueError
+        For another time_unit.
+    """
     mu = 1.0 / (1.0 + EMRAT_DE405)
     if time_unit == "kepler":
         tu = math.sqrt(L_EARTH_MOON_KM ** 3 / GM_EARTH_MOON_KM3_S2)
@@ -145,7 +248,25 @@ def _collinear_x(mu: float, point: str) -> float:
 
 
 def libration_point(mu: float, name: str) -> np.ndarray:
-    """Position [x, y, z] of libration point `name` in L1..L5 for mass parameter mu."""
+    """Position [x, y, z] of libration point `name` in L1..L5 for mass parameter mu.
+
+    Parameters
+    ----------
+    mu : float
+        The CR3BP mass parameter.
+    name : str
+        "L1" .. "L5".
+
+    Returns
+    -------
+    array (3,)
+        The position (synodic, nondimensional).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name.
+    """
     if name not in LIBRATION_POINTS:
         raise ValueError(f"libration point must be one of {LIBRATION_POINTS}, got {name!r}")
     if name in ("L1", "L2", "L3"):
@@ -155,7 +276,25 @@ def libration_point(mu: float, name: str) -> np.ndarray:
 
 
 def gamma(mu: float, name: str) -> float:
-    """Distance from L1/L2 to the Moon (Richardson's gamma_L), nondimensional."""
+    """Distance from L1/L2 to the Moon (Richardson's gamma_L), nondimensional.
+
+    Parameters
+    ----------
+    mu : float
+        The CR3BP mass parameter.
+    name : str
+        "L1" or "L2".
+
+    Returns
+    -------
+    float
+        gamma [L].
+
+    Raises
+    ------
+    ValueError
+        For another point.
+    """
     if name not in ("L1", "L2"):
         raise ValueError(f"gamma is defined here for L1 and L2 only, got {name!r}")
     return abs(libration_point(mu, name)[0] - (1.0 - mu))

@@ -105,7 +105,30 @@ def _spiral(state0, duration, mu, T, c):
 @lru_cache(maxsize=512)
 def kicked_x0(rp_lu, ra_lu, omega, mu, T, c, kick_vu, tau_s):
     """[r, v, m] (7) at tau_s on the spiral from the perigee state plus kick_vu (dv0 L/TU,
-    alpha0, delta0), m(0) = 1 (the kick-in-chi mode; no dense output kept)."""
+    alpha0, delta0), m(0) = 1 (the kick-in-chi mode; no dense output kept).
+
+    Parameters
+    ----------
+    rp_lu, ra_lu : float
+        GTO perigee and apogee radii [L].
+    omega : float
+        GTO orientation [rad].
+    mu : float
+        The CR3BP mass parameter.
+    T : float
+        T_max [m0 L/TU^2].
+    c : float
+        Isp g0 [L/TU].
+    kick_vu : tuple of 3 float
+        (dv0 [L/TU], alpha0 [rad], delta0 [rad]).
+    tau_s : float
+        Spiral duration [TU].
+
+    Returns
+    -------
+    array (7,)
+        [r, v] (synodic, nondimensional) and m in m0 units (cached; callers copy it).
+    """
     s0 = spiral.gto_start_state(rp_lu, ra_lu, omega, mu, *kick_vu)
     if tau_s == 0.0:
         return np.concatenate([s0, [1.0]])
@@ -117,6 +140,56 @@ KICK_FD_STEPS = (1e-8, 1e-6, 1e-6)      # central-difference steps: dv0 [L/TU], 
 
 @dataclass(frozen=True)
 class GtoToHaloProblem(CurveToHaloChi):
+    """Section 5.5.2: GTO -> tangential spiral -> fuel-optimal leg -> halo (module docstring).
+
+    chi = (tof [TU], tau_s [TU], tau_h [TU]) [+ (dv0_km_s [km/s], alpha0 [rad], delta0 [rad])
+    with dv0_in_chi].
+
+    Parameters
+    ----------
+    name : str, optional
+        The problem's name.
+    spacecraft : Spacecraft, optional
+        m0 [kg], T_max [N], Isp [s] (default 1000 kg, 0.5 N, 3000 s).
+    perigee_altitude_km : float, optional
+        GTO perigee altitude over R_E [km], > 0.
+    apogee_radius_km : float, optional
+        GTO apogee radius [km] (default GEO_RADIUS_KM), above the perigee radius and below
+        the Earth-Moon distance.
+    omega : float or None, optional
+        GTO orientation [rad] in [0, 2 pi]; None: searched (step 1).
+    tau_max : float, optional
+        Spiral length of the omega search [TU] (default Table 7's 18.39 TU); the spiral must
+        not burn the whole mass.
+    energy : str, optional
+        The omega search's objective: "kepler" (geocentric two-body energy) or "jacobi".
+    omega_seed : int, optional
+        Seed of the omega search.
+    arrival : HaloSpec, optional
+        The arrival halo.
+    tof_days : tuple (float, float), optional
+        TOF bounds [d], lower > 0.
+    tau_s_bounds : tuple (float, float) or None, optional
+        Spiral-time bounds [TU] within [0, tau_max]; None: [0, tau_max].
+    tau_h_bounds : tuple (float, float) or None, optional
+        Halo phase bounds [TU]; None: [0, T_h].
+    segments : int, optional
+        Multiple-shooting segments of the leg (1-32).
+    constants : SystemConstants, optional
+        The CR3BP system (default EARTH_MOON).
+    dv0_bounds_km_s : tuple (float, float), optional
+        Initial kick magnitude bounds [km/s]; (0, 0): no kick.
+    dv0_kick : tuple of 3 float or None, optional
+        A given kick (dv0_km_s, alpha0 [rad], delta0 [rad]); None: searched (kick on).
+    dv0_in_chi : bool, optional
+        The kick in chi, optimised by the NLP (kick on only).
+
+    Raises
+    ------
+    ValueError
+        For an invalid field (named), conflicting kick options, or a halo that has no
+        solution.
+    """
     name: str = "gto-l1halo"
     spacecraft: Spacecraft = Spacecraft(1000.0, 0.5, 3000.0)
     perigee_altitude_km: float = 400.0
@@ -210,29 +283,52 @@ class GtoToHaloProblem(CurveToHaloChi):
     # -- units and the spiral ------------------------------------------------------------------
     @property
     def T(self):
+        """T_max [m0 L/TU^2]."""
         return self.constants.thrust(self.spacecraft)
 
     @property
     def c(self):
+        """Isp g0 [L/TU]."""
         return self.constants.exhaust_velocity(self.spacecraft)
 
     @property
     def rp_lu(self):
+        """GTO perigee radius R_E + perigee_altitude_km [L]."""
         return (R_EARTH_KM + self.perigee_altitude_km) / self.constants.length_km
 
     @property
     def ra_lu(self):
+        """GTO apogee radius [L]."""
         return self.apogee_radius_km / self.constants.length_km
 
     def omega_search(self):
-        """(omega, energy, evaluations, wall_s) of step (1) (cached per process)."""
+        """(omega, energy, evaluations, wall_s) of step (1) (cached per process).
+
+        Returns
+        -------
+        omega : float
+            The best GTO orientation [rad] (no kick).
+        energy : float
+            The spiral's end energy there (the `energy` objective) [L^2/TU^2].
+        evaluations : int
+            Spirals propagated.
+        wall_s : float
+            Wall time [s].
+        """
         return _omega(self.rp_lu, self.ra_lu, float(self.tau_max), self.constants.mu, self.T,
                       self.c, self.energy, int(self.omega_seed))
 
     # -- the optional initial kick -------------------------------------------------------------
     def departure_search(self):
         """Step (1) with the kick on and dv0_kick not given: omega_search.search_departure's
-        result (cached per process; omega fixed if given). None otherwise."""
+        result (cached per process; omega fixed if given). None otherwise.
+
+        Returns
+        -------
+        object or None
+            The search result (omega [rad], dv0_vu [L/TU], alpha0, delta0 [rad], energy,
+            evaluations, the no-kick omega and energy).
+        """
         if not self.kick or self.dv0_kick is not None or self.dv0_in_chi:
             return None
         b = tuple(float(v) * self.km_s_to_vu for v in self.dv0_bounds_km_s)
@@ -256,7 +352,19 @@ class GtoToHaloProblem(CurveToHaloChi):
 
     def kick_of(self, chi) -> tuple:
         """(dv0_km_s, alpha0, delta0) of the departure at chi (chi[3:6] in the kick-in-chi
-        mode, kick_value otherwise)."""
+        mode, kick_value otherwise).
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        tuple (float, float, float)
+            (dv0 [km/s], alpha0 [rad], delta0 [rad]).
+        """
         if self.chi_kick:
             return tuple(float(v) for v in chi[3:6])
         return self.kick_value
@@ -264,7 +372,8 @@ class GtoToHaloProblem(CurveToHaloChi):
     @property
     def kick_value(self) -> tuple:
         """(dv0_km_s, alpha0, delta0) of the departure: given, searched, or (0, 0, 0) off
-        (and in the kick-in-chi mode, where the kick is chi's: kick_of(chi))."""
+        (and in the kick-in-chi mode, where the kick is chi's: kick_of(chi)).
+        """
         if not self.kick or self.chi_kick:
             return (0.0, 0.0, 0.0)
         if self.dv0_kick is not None:
@@ -274,6 +383,7 @@ class GtoToHaloProblem(CurveToHaloChi):
 
     @property
     def omega_value(self) -> float:
+        """The GTO orientation used [rad]: given, or step (1)'s (with the kick, if any)."""
         if self.omega is not None:
             return float(self.omega)
         if self.kick and not self.dv0_in_chi:
@@ -289,7 +399,19 @@ class GtoToHaloProblem(CurveToHaloChi):
                                         self.constants.mu)
 
     def start_state_of(self, chi) -> np.ndarray:
-        """The spiral's start (6) at chi (start_state unless the kick is in chi)."""
+        """The spiral's start (6) at chi (start_state unless the kick is in chi).
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        array (6,)
+            The perigee state plus the kick, synodic, nondimensional.
+        """
         if not self.chi_kick:
             return self.start_state
         dv, al, de = self.kick_of(chi)
@@ -299,7 +421,8 @@ class GtoToHaloProblem(CurveToHaloChi):
     @property
     def start_state(self) -> np.ndarray:
         """The spiral's start (6): the GTO perigee state plus the kick (= gto_state off; in
-        the kick-in-chi mode the unkicked one: start_state_of(chi))."""
+        the kick-in-chi mode the unkicked one: start_state_of(chi)).
+        """
         if not self.kick or self.chi_kick:
             return self.gto_state
         dv, al, de = self.kick_value
@@ -308,14 +431,25 @@ class GtoToHaloProblem(CurveToHaloChi):
 
     @property
     def spiral(self) -> spiral.Spiral:
+        """The tangential-thrust spiral (eq. 42) from start_state over [0, tau_s upper bound] TU,
+        with dense output (cached per process).
+        """
         return _spiral(tuple(map(float, self.start_state)), float(self.tau_s_bounds[1]),
                        self.constants.mu, self.T, self.c)
 
     @property
     def act_origin(self):
+        """The ACT frame's origin: the Earth, (-mu, 0, 0)."""
         return (-self.constants.mu, 0.0, 0.0)
 
     def leg_solver(self):
+        """The leg's shooter: multiple shooting with `segments` segments.
+
+        Returns
+        -------
+        MultipleShootingLegSolver
+            For this spacecraft and system.
+        """
         return MultipleShootingLegSolver(self.spacecraft, self.constants, self.segments)
 
     # -- the parametric problem (CurveToHaloChi: the spiral is the departure curve) ----------
@@ -329,12 +463,28 @@ class GtoToHaloProblem(CurveToHaloChi):
 
     # -- the kick in chi: chi = (TOF, tau_s, tau_h, dv0_km_s, alpha0, delta0) ----------------
     def lower(self):
+        """Lower bounds of chi, in chi_names order.
+
+        Returns
+        -------
+        array (3,) or (6,)
+            [TOF [TU], tau_s [TU], tau_h [TU]]; with the kick in chi + [dv0 lower km/s, -pi,
+        -pi/2].
+        """
         b = super().lower()
         if self.chi_kick:
             b = np.r_[b, self.dv0_bounds_km_s[0], -math.pi, -math.pi / 2]
         return b
 
     def upper(self):
+        """Upper bounds of chi, in chi_names order.
+
+        Returns
+        -------
+        array (3,) or (6,)
+            [TOF [TU], tau_s [TU], tau_h [TU]]; with the kick in chi + [dv0 upper km/s, pi,
+        pi/2].
+        """
         b = super().upper()
         if self.chi_kick:
             b = np.r_[b, self.dv0_bounds_km_s[1], math.pi, math.pi / 2]
@@ -349,6 +499,23 @@ class GtoToHaloProblem(CurveToHaloChi):
                           self.T, self.c, tuple(map(float, kick_vu)), float(tau_s)).copy()
 
     def boundary(self, chi):
+        """The fixed boundary states of the TPBVP at chi.
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        x0 : array (7,)
+            The spiral's state at tau_s: [r, v] (synodic, nondimensional) and m in m0 units.
+        xf : array (6,)
+            The halo point at tau_h.
+        tof : float
+            Time of flight [TU].
+        """
         if not self.chi_kick:
             return super().boundary(chi)
         tof, ts, th = (float(v) for v in chi[:3])
@@ -358,7 +525,23 @@ class GtoToHaloProblem(CurveToHaloChi):
     def boundary_jacobian(self, chi):
         """(dx0/dchi (7, n), dxf/dchi (6, n), dtof/dchi (n,)); with the kick in chi, the kick
         columns (per km/s, rad, rad) by central differences of the spiral propagation
-        (KICK_FD_STEPS), their mass row 0."""
+        (KICK_FD_STEPS), their mass row 0.
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        d0 : array (7, n)
+            dx0/dchi (the spiral's rate in the tau_s column).
+        df : array (6, n)
+            dxf/dchi (the halo's rate in the tau_h column).
+        dt : array (n,)
+            dTOF/dchi.
+        """
         if not self.chi_kick:
             return super().boundary_jacobian(chi)
         tof, ts, th = (float(v) for v in chi[:3])
@@ -376,6 +559,21 @@ class GtoToHaloProblem(CurveToHaloChi):
         return d0, df, dt
 
     def departure_record(self, chi):
+        """The record's "departure" entry at chi (cr3bp.store format).
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        dict
+            type "gto", the GTO (perigee altitude, apogee radius [km], R_E), omega [rad] and how
+            it was found, the spiral's start state; with the kick also dv0_km_s, its direction and
+            the unkicked gto_perigee_state.
+        """
         om = self.omega_value
         d = dict(type="gto", perigee_altitude_km=float(self.perigee_altitude_km),
                  apogee_radius_km=float(self.apogee_radius_km), r_earth_km=R_EARTH_KM,
@@ -424,6 +622,19 @@ class GtoToHaloProblem(CurveToHaloChi):
                     omega_energy=float(energy), omega_evaluations=int(evaluations))
 
     def spiral_record(self, chi):
+        """The record's "spiral" entry at chi: the tangential spiral flown before the leg.
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        dict
+            law, duration tau_s [TU], state0, m0_kg, m_end_kg and state_end (synodic).
+        """
         ts = float(chi[1])
         m0 = self.spacecraft.m0_kg
         if self.chi_kick:
@@ -438,9 +649,31 @@ class GtoToHaloProblem(CurveToHaloChi):
                     state_end=list(map(float, self.spiral.state(ts)[:6])))
 
     def arrival_record(self, chi):
+        """The record's "arrival" entry at chi (halo_arrival_record at tau_h).
+
+        Parameters
+        ----------
+        chi : array (3,) or (6,)
+            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
+            in chi_names order.
+
+        Returns
+        -------
+        dict
+            The arrival halo point's record entry.
+        """
         return halo_arrival_record(self.arrival, self.halo2, float(chi[2]))
 
     def spec(self):
+        """The record's "problem" entry: the GTO, omega, tau_max, bounds and segments.
+
+        Returns
+        -------
+        dict
+            name, perigee_altitude_km, apogee_radius_km, omega [rad or None], tau_max [TU],
+            energy, tof_days [d], tau_s_bounds and tau_h_bounds [TU], segments and, with the
+            kick on, its fields.
+        """
         return dict(name=self.name, perigee_altitude_km=self.perigee_altitude_km,
                     apogee_radius_km=self.apogee_radius_km, omega=self.omega,
                     tau_max=self.tau_max, energy=self.energy, tof_days=list(self.tof_days),

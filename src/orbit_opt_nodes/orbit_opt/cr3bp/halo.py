@@ -85,7 +85,21 @@ _CACHE_VERSION = 1
 @lru_cache(maxsize=16)
 def richardson_coefficients(mu: float, point: str) -> dict:
     """Richardson (1980) coefficients in the L_i frame (origin at L_i, axes parallel to the
-    synodic ones, lengths in units of gamma = |x_Li - (1 - mu)|)."""
+    synodic ones, lengths in units of gamma = |x_Li - (1 - mu)|).
+
+    Parameters
+    ----------
+    mu : float
+        The CR3BP mass parameter.
+    point : str
+        "L1" or "L2".
+
+    Returns
+    -------
+    dict
+        gamma, lam (in-plane frequency), k, the a_ij, b_ij, d_ij, s1, s2, l1, l2 and Delta of
+        the third-order solution (cached per (mu, point)).
+    """
     g = gamma(mu, point)
     sgn = 1.0 if point == "L1" else -1.0      # upper/lower sign of Richardson's c_n
 
@@ -131,7 +145,22 @@ def richardson_coefficients(mu: float, point: str) -> dict:
 
 def richardson_guess(mu: float, point: str, z0: float):
     """(s0, T) at Richardson's tau_1 = 0 with z(tau_1 = 0) = z0 > 0; None if the
-    amplitude constraint l1 Ax^2 + l2 Az^2 + Delta = 0 has no real Ax there."""
+    amplitude constraint l1 Ax^2 + l2 Az^2 + Delta = 0 has no real Ax there.
+
+    Parameters
+    ----------
+    mu : float
+        The CR3BP mass parameter.
+    point : str
+        "L1" or "L2".
+    z0 : float
+        The crossing's z [L], > 0.
+
+    Returns
+    -------
+    tuple (array (6,), float) or None
+        s0 = [x0, 0, z0, 0, v_y0, 0] (synodic, nondimensional) and the period guess [TU].
+    """
     C = richardson_coefficients(mu, point)
     g = C["gamma"]
     zc = z0 / g
@@ -176,7 +205,26 @@ def _half_period(ta, s0, t_max: float):
 
 
 def correct(mu: float, s0, T_guess: float):
-    """Symmetric differential correction at fixed z0. Returns (s0, T, residual) or None."""
+    """Symmetric differential correction at fixed z0. Returns (s0, T, residual) or None.
+
+    Newton on (x0, v_y0) driving v_x and v_z at the half-period y = 0 crossing to zero
+    (module docstring, step 2).
+
+    Parameters
+    ----------
+    mu : float
+        The CR3BP mass parameter.
+    s0 : array (6,)
+        The guess [x0, 0, z0, 0, v_y0, 0].
+    T_guess : float
+        Its period guess [TU].
+
+    Returns
+    -------
+    tuple (array (6,), float, float) or None
+        The best iterate, its period T [TU] and max(|v_x|, |v_z|) at the crossing; None when
+        no crossing is found or the residual stays above RES_ACCEPT.
+    """
     ta = ballistic.new_stm_integrator(mu)
     s = np.array(s0, float)
     best = None
@@ -286,6 +334,30 @@ class HaloOrbit:
     state0: [x, y, z, v_x, v_y, v_z] at tau_h = 0 (the reference x-z crossing, z = +-A_z).
     T_h: period. residual: |v_x|, |v_z| left at the half-period crossing.
     periodicity_error: max |s(T_h) - s(0)|, measured on construction.
+
+    Parameters
+    ----------
+    point : str
+        "L1" or "L2".
+    branch : str
+        "north" or "south".
+    A_z_km : float
+        The amplitude [km].
+    state0 : tuple of 6 float
+        The state at tau_h = 0.
+    T_h : float
+        The period [TU].
+    constants : SystemConstants, optional
+        The system (default EARTH_MOON).
+    residual : float, optional
+        The correction's residual.
+    how : str, optional
+        How it was found ("richardson", "continuation from ... km").
+
+    Raises
+    ------
+    RuntimeError
+        When the propagation over T_h stops early.
     """
     point: str
     branch: str
@@ -316,22 +388,42 @@ class HaloOrbit:
     # -- geometry -------------------------------------------------------------------------
     @property
     def x0(self) -> np.ndarray:
+        """state0 as an array (6,)."""
         return np.array(self.state0)
 
     @property
     def libration_point(self) -> np.ndarray:
+        """The position of the orbit's libration point, array (3,) (synodic, nondimensional)."""
         return libration_point(self.constants.mu, self.point)
 
     @property
     def jacobi(self) -> float:
+        """The orbit's Jacobi constant (nondimensional)."""
         return ballistic.jacobi(self.x0, self.constants.mu)
 
     @property
     def T_h_days(self) -> float:
+        """The period [d]."""
         return self.constants.tu_to_days(self.T_h)
 
     def state(self, tau_h: float) -> np.ndarray:
-        """State at phase tau_h [TU] (reduced mod T_h), from the dense output over one period."""
+        """State at phase tau_h [TU] (reduced mod T_h), from the dense output over one period.
+
+        Parameters
+        ----------
+        tau_h : float
+            The phase [TU], any finite value.
+
+        Returns
+        -------
+        array (6,)
+            [x, y, z, v_x, v_y, v_z], synodic, nondimensional.
+
+        Raises
+        ------
+        ValueError
+            For a non-finite tau_h.
+        """
         t = float(tau_h)
         if not math.isfinite(t):
             raise ValueError(f"tau_h must be finite, got {tau_h!r}")
@@ -340,7 +432,23 @@ class HaloOrbit:
             return np.array(self._dense(t))
 
     def states(self, tau_h) -> np.ndarray:
-        """States (n, 6) at an array of phases."""
+        """States (n, 6) at an array of phases.
+
+        Parameters
+        ----------
+        tau_h : array
+            Phases [TU], any finite values (flattened).
+
+        Returns
+        -------
+        array (n, 6)
+            The states, synodic, nondimensional.
+
+        Raises
+        ------
+        ValueError
+            When a phase is not finite.
+        """
         t = np.asarray(tau_h, float).ravel()
         if not np.all(np.isfinite(t)):
             raise ValueError("tau_h must be finite")
@@ -348,11 +456,30 @@ class HaloOrbit:
             return np.array(self._dense(np.mod(t, self.T_h)))
 
     def state_rate(self, tau_h: float) -> np.ndarray:
-        """d state / d tau_h (the ballistic right-hand side there), for NLP gradients."""
+        """d state / d tau_h (the ballistic right-hand side there), for NLP gradients.
+
+        Parameters
+        ----------
+        tau_h : float
+            The phase [TU].
+
+        Returns
+        -------
+        array (6,)
+            [v, a] per TU, nondimensional.
+        """
         return ballistic.rhs(self.state(tau_h), self.constants.mu)
 
     # -- serialisation ----------------------------------------------------------------------
     def to_dict(self) -> dict:
+        """The orbit as plain data (the disk cache's entry; from_dict's input).
+
+        Returns
+        -------
+        dict
+            point, branch, A_z_km, state0, T_h [TU], residual, how and the system's mu,
+            length_km, time_s, constants_name.
+        """
         c = self.constants
         return dict(point=self.point, branch=self.branch, A_z_km=self.A_z_km,
                     state0=list(self.state0), T_h=self.T_h, residual=self.residual,
@@ -361,6 +488,18 @@ class HaloOrbit:
 
     @classmethod
     def from_dict(cls, d: dict) -> "HaloOrbit":
+        """A HaloOrbit from to_dict's form (re-propagated over T_h on construction).
+
+        Parameters
+        ----------
+        d : dict
+            to_dict's form.
+
+        Returns
+        -------
+        HaloOrbit
+            The orbit.
+        """
         c = SystemConstants(mu=d["mu"], length_km=d["length_km"], time_s=d["time_s"],
                             name=d.get("constants_name", "custom"))
         return cls(d["point"], d["branch"], float(d["A_z_km"]), tuple(d["state0"]),
@@ -371,7 +510,18 @@ class HaloOrbit:
 
 
 def mirror(s) -> np.ndarray:
-    """x-y-plane mirror image z -> -z, v_z -> -v_z (maps north to south)."""
+    """x-y-plane mirror image z -> -z, v_z -> -v_z (maps north to south).
+
+    Parameters
+    ----------
+    s : array (6,)
+        A synodic state.
+
+    Returns
+    -------
+    array (6,)
+        A mirrored copy.
+    """
     s = np.array(s, float)
     s[2], s[5] = -s[2], -s[5]
     return s
@@ -382,6 +532,14 @@ def mirror(s) -> np.ndarray:
 # ---------------------------------------------------------------------------------------
 
 def cache_path():
+    """The disk cache's file: halos.json in $ORBIT_OPT_HALO_CACHE (default
+    ~/.cache/orbit_opt/halos).
+
+    Returns
+    -------
+    str or None
+        The path; None when the variable is "", "off", "0" or "none" (no disk cache).
+    """
     d = os.environ.get("ORBIT_OPT_HALO_CACHE",
                        os.path.join(os.path.expanduser("~"), ".cache", "orbit_opt", "halos"))
     if d.strip().lower() in ("", "off", "0", "none"):
@@ -466,7 +624,30 @@ def _validate(point, A_z_km, branch, constants):
 def halo_orbit(point: str = "L1", A_z_km: float = 8000.0, branch: str = "north",
                constants: SystemConstants = EARTH_MOON) -> HaloOrbit:
     """The halo about `point` ("L1"/"L2") whose reference x-z crossing has |z| = A_z_km,
-    z > 0 for branch "north" and z < 0 for "south". Cached in process and on disk."""
+    z > 0 for branch "north" and z < 0 for "south". Cached in process and on disk.
+
+    Parameters
+    ----------
+    point : str, optional
+        "L1" or "L2".
+    A_z_km : float, optional
+        The amplitude [km], 0 < A_z_km < the system's length unit.
+    branch : str, optional
+        "north" or "south".
+    constants : SystemConstants, optional
+        The system (default EARTH_MOON).
+
+    Returns
+    -------
+    HaloOrbit
+        The corrected orbit (the same object for the same request in this process).
+
+    Raises
+    ------
+    ValueError
+        For an invalid argument, or an A_z whose correction does not converge to a periodic
+        halo about the point (the message names A_z_km).
+    """
     a = _validate(point, A_z_km, branch, constants)
     return _memo(point, a, branch, constants)
 

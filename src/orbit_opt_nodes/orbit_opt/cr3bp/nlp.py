@@ -30,17 +30,46 @@ from orbit_opt.shooting.tracking import track_line
 
 @dataclass
 class Point:
+    """A converged point of the family: chi and its leg.
+
+    Parameters
+    ----------
+    chi : array (n,)
+        The parametric vector, in the problem's chi_names order.
+    res : LegResult
+        The converged leg at chi.
+    """
     chi: np.ndarray
     res: LegResult
     _dz: np.ndarray | None = None
 
     @property
     def m_f(self):
+        """The point's final mass, a fraction of m0."""
         return self.res.m_f
 
 
 class ChiEvaluator:
-    """m_f(chi) and its gradient for one problem and one law; an archive of converged points."""
+    """m_f(chi) and its gradient for one problem and one law; an archive of converged points.
+
+    Parameters
+    ----------
+    problem : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
+        The transfer (boundary(chi), boundary_jacobian(chi), lower(), upper(), periods()).
+    route : RouteOptions, optional
+        The leg route's settings.
+    leg : LegSolver, optional
+        The shooter (default: one for the problem's spacecraft and constants).
+    law : str, optional
+        "bang_bang" (exact extremals, costate gradients) or "fuel_exp" (smoothed at p).
+    p : float, optional
+        The smoothing parameter of "fuel_exp" (eq. 30).
+
+    Raises
+    ------
+    ValueError
+        For another law.
+    """
 
     def __init__(self, problem, route: RouteOptions = RouteOptions(), leg: LegSolver = None,
                  law: str = "bang_bang", p: float = 1.0):
@@ -59,12 +88,31 @@ class ChiEvaluator:
         self.nsolves = 0
 
     def nlp_bounds(self) -> list:
+        """The NLP's bounds: the problem's box, extended by one period each way on the periodic
+        phases (problem.periods()).
+
+        Returns
+        -------
+        list of (float, float)
+            (lo, hi) per chi component, chi units.
+        """
         lo = np.where(self.periodic, self.lo - np.nan_to_num(self.period), self.lo)
         hi = np.where(self.periodic, self.hi + np.nan_to_num(self.period), self.hi)
         return list(zip(lo, hi))
 
     def wrap(self, chi) -> np.ndarray:
-        """chi with every periodic phase taken back into [lo, lo + period)."""
+        """chi with every periodic phase taken back into [lo, lo + period).
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+
+        Returns
+        -------
+        array (n,)
+            A copy with the periodic phases wrapped.
+        """
         chi = np.array(chi, float)
         k = self.periodic
         chi[k] = self.lo[k] + np.mod(chi[k] - self.lo[k], self.period[k])
@@ -74,6 +122,18 @@ class ChiEvaluator:
         return (np.asarray(chi, float) - self.lo) / (self.hi - self.lo)
 
     def nearest(self, chi):
+        """The archived point nearest to chi (Euclidean in box-scaled chi), or None.
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+
+        Returns
+        -------
+        Point or None
+            None when the archive is empty.
+        """
         if not self.archive:
             return None
         s = self._scaled(chi)
@@ -81,11 +141,44 @@ class ChiEvaluator:
         return self.archive[int(np.argmin(d))]
 
     def add(self, chi, res):
+        """Archive a converged point.
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+        res : LegResult
+            The converged leg at chi.
+
+        Returns
+        -------
+        Point
+            The archived point.
+        """
         p = Point(np.array(chi, float), res)
         self.archive.append(p)
         return p
 
     def solve_at(self, x0, xf, tof, z0) -> LegResult:
+        """One Newton solve of the evaluator's law from z0 at fixed boundary states.
+
+        Parameters
+        ----------
+        x0 : array (6,) or (7,)
+            Departure state (synodic, nondimensional; [r, v, m] for a lighter start).
+        xf : array (6,)
+            Arrival state.
+        tof : float
+            Time of flight [TU].
+        z0 : array (7,)
+            The start (e.g. a predictor).
+
+        Returns
+        -------
+        LegResult
+            The leg at the last iterate (bang-bang: LegSolver.bang_bang; fuel_exp: damped Newton
+            only).
+        """
         self.nsolves += 1
         if self.law == "bang_bang":
             return self.leg.bang_bang(x0, xf, tof, z0)
@@ -95,7 +188,19 @@ class ChiEvaluator:
         return self.leg.result(x0, xf, tof, z, "fuel_exp", self.p)
 
     def sensitivity(self, point: Point) -> np.ndarray:
-        """dz/dchi (7 x n) at a converged point: -J_z^-1 J_chi (differences)."""
+        """dz/dchi (7 x n) at a converged point: -J_z^-1 J_chi (differences).
+
+        Parameters
+        ----------
+        point : Point
+            A converged point (its result is cached on it).
+
+        Returns
+        -------
+        array (7, n)
+            dz/dchi, internal costate units per chi unit (zeros if J_z is singular or the result
+            is not finite).
+        """
         if point._dz is not None:
             return point._dz
         chi = point.chi
@@ -122,7 +227,27 @@ class ChiEvaluator:
         """Solution at chi walked from `start` (default: the nearest archived point):
         shooting.tracking.track_line with the first-order predictor z + dz/dchi dchi, steps a
         fraction of the remaining way, at most 100 solves. Not reached: leg.result at chi
-        from the last accepted point's z (converged only if that z happens to fit)."""
+        from the last accepted point's z (converged only if that z happens to fit).
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+        start : Point, optional
+            A converged point to walk from.
+        max_halvings : int, optional
+            Step halvings before the walk gives up.
+
+        Returns
+        -------
+        LegResult
+            The leg at chi.
+
+        Raises
+        ------
+        ValueError
+            When there is no start (empty archive and none given).
+        """
         start = start or self.nearest(chi)
         chi = np.asarray(chi, float)
         if start is None:
@@ -144,12 +269,42 @@ class ChiEvaluator:
 
     def gradient(self, chi, res: LegResult, start: Point | None = None) -> np.ndarray:
         """d m_f / d chi (fraction of m0 per unit of chi): costates (bang-bang) or central
-        differences of tracked solutions (smoothed law)."""
+        differences of tracked solutions (smoothed law).
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+        res : LegResult
+            The converged leg at chi.
+        start : Point, optional
+            Not used.
+
+        Returns
+        -------
+        array (n,)
+            d m_f / d chi [m0 per chi unit] (NaN components where a difference side failed).
+        """
         if self.law != "bang_bang":
             return self.fd_gradient(chi, res, rel=1e-6)
         return self.costate_gradient(chi, res)
 
     def costate_gradient(self, chi, res: LegResult) -> np.ndarray:
+        """d m_f / d chi from the costates of a bang-bang extremal (the module docstring's formula,
+        J' = 1 - m_f / m0), plus the departure-mass term when x0 carries m(chi) (a spiral end).
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+        res : LegResult
+            The converged bang-bang leg at chi (z = lambda(t0), y_f, h_f).
+
+        Returns
+        -------
+        array (n,)
+            -dJ'/dchi = d m_f / d chi [m0 per chi unit].
+        """
         d0, df, dt = self.problem.boundary_jacobian(chi)
         dJ = res.z[:6] @ d0[:6] - res.y_f[7:13] @ df + res.h_f * dt
         if d0.shape[0] > 6:
@@ -158,7 +313,22 @@ class ChiEvaluator:
         return -dJ
 
     def fd_gradient(self, chi, res: LegResult, rel=1e-6) -> np.ndarray:
-        """Central differences of m_f(chi), each side tracked from res."""
+        """Central differences of m_f(chi), each side tracked from res.
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+        res : LegResult
+            The converged leg at chi.
+        rel : float, optional
+            Step as a fraction of each component's box width.
+
+        Returns
+        -------
+        array (n,)
+            d m_f / d chi [m0 per chi unit]; NaN where a side did not converge.
+        """
         chi = np.asarray(chi, float)
         g = np.zeros(len(chi))
         p0 = Point(chi, res)
@@ -177,6 +347,29 @@ class ChiEvaluator:
 
 @dataclass
 class NlpResult:
+    """The result of optimise or optimise_tr.
+
+    Parameters
+    ----------
+    chi : array (n,)
+        The point returned (a periodic phase may lie up to a period outside its box).
+    res : LegResult
+        Its leg.
+    grad : array (n,)
+        Its d m_f / d chi [m0 per chi unit].
+    nit : int
+        SLSQP iterations (all rounds for optimise_tr).
+    nfev : int
+        Distinct points evaluated (all rounds).
+    success : bool
+        SLSQP's success flag.
+    message : str
+        SLSQP's message.
+    wall_s : float
+        Wall time [s].
+    history : list, optional
+        (chi, m_f) of the converged evaluations.
+    """
     chi: np.ndarray
     res: LegResult
     grad: np.ndarray
@@ -196,7 +389,28 @@ def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e
     halvings: a point the tracking does not reach with steps down to 2^-halvings of the way
     counts as failed. The driver is shooting.family_nlp.maximise; each point is tracked from
     the last converged one; the best converged point seen (the start included) is returned
-    when the final one is worse or failed."""
+    when the final one is worse or failed.
+
+    Parameters
+    ----------
+    ev : ChiEvaluator
+        The evaluator (its law sets the family: bang-bang or smoothed).
+    start : Point
+        A converged start.
+    maxiter : int, optional
+        SLSQP iterations.
+    ftol : float, optional
+        SLSQP's ftol (m_f in m0 units).
+    max_step : float, optional
+        Trust-box half-width, scaled chi.
+    halvings : int, optional
+        Tracking halvings before a point counts as failed.
+
+    Returns
+    -------
+    NlpResult
+        The point and how SLSQP ended.
+    """
     t0 = time.perf_counter()
     lo, hi = ev.lo, ev.hi
     last = [start]
@@ -238,7 +452,37 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
     round in which at least this fraction of the evaluations failed (the edge it ended on is
     the family's, e.g. an arc-birth tangency, not the box's); None: off. A phase of
     ev.periodic may end up to a period beyond its box (ChiEvaluator.nlp_bounds): callers
-    store ev.wrap(chi)."""
+    store ev.wrap(chi).
+
+    Parameters
+    ----------
+    ev : ChiEvaluator
+        The evaluator.
+    start : Point
+        A converged start.
+    radius : float, optional
+        The box half-width, scaled chi.
+    rounds : int, optional
+        Most rounds.
+    maxiter : int, optional
+        SLSQP iterations per round.
+    ftol : float, optional
+        SLSQP's ftol (m_f in m0 units).
+    min_gain : float, optional
+        Smallest gain of a round that continues [m0 units].
+    halvings : int, optional
+        Tracking halvings before a point counts as failed.
+    stop_failed : float or None, optional
+        Fraction of failed evaluations that stops.
+    limit_gain : float or None, optional
+        Gain [m0 units] that continues after a round stopped by its iteration limit.
+
+    Returns
+    -------
+    NlpResult
+        The last round's result, with nit, nfev and history the totals and wall_s the whole
+        run's.
+    """
     t0 = time.perf_counter()
     o = recentred(lambda cur: optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=radius,
                                        halvings=halvings),

@@ -26,12 +26,50 @@ from orbit_opt.spacecraft import Spacecraft
 
 
 def finite_number(name, v):
+    """A finite number as float (bools refused), for the CR3BP problems' fields.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, named in the error.
+    v : int | float | numpy number
+        The value.
+
+    Returns
+    -------
+    float
+        float(v).
+
+    Raises
+    ------
+    ValueError
+        When v is not a finite number.
+    """
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
             or not math.isfinite(float(v)):
         raise ValueError(f"{name} must be a finite number, got {v!r}")
     return float(v)
 
 def interval(name, b):
+    """A (lower, upper) pair of finite numbers with lower < upper, or None.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, named in the error.
+    b : pair or None
+        The bounds (any units).
+
+    Returns
+    -------
+    tuple (float, float) or None
+        (lo, hi); None when b is None (the caller's default applies).
+
+    Raises
+    ------
+    ValueError
+        When b is not a pair of finite numbers with lo < hi.
+    """
     if b is None:
         return None
     try:
@@ -45,7 +83,22 @@ def interval(name, b):
 
 @dataclass(frozen=True)
 class HaloSpec:
-    """A halo about L1 or L2 with reference-crossing amplitude A_z (halo.py convention)."""
+    """A halo about L1 or L2 with reference-crossing amplitude A_z (halo.py convention).
+
+    Parameters
+    ----------
+    libration_point : str
+        "L1" or "L2".
+    az_km : float
+        A_z [km], > 0: |z| at the reference x-z crossing.
+    branch : str, optional
+        "north" (z = +A_z there) or "south".
+
+    Raises
+    ------
+    ValueError
+        For an unknown point or branch, or A_z not a positive finite number.
+    """
     libration_point: str
     az_km: float
     branch: str = "north"
@@ -61,6 +114,23 @@ class HaloSpec:
             raise ValueError(f"az_km must be > 0 km, got {self.az_km!r}")
 
     def orbit(self, constants: SystemConstants = EARTH_MOON):
+        """The corrected halo orbit (halo.halo_orbit, cached).
+
+        Parameters
+        ----------
+        constants : SystemConstants, optional
+            The CR3BP system (default EARTH_MOON).
+
+        Returns
+        -------
+        HaloOrbit
+            The orbit (nondimensional synodic state, period T_h [TU]).
+
+        Raises
+        ------
+        ValueError
+            When no halo of this A_z is found ("az_km = ...: no L1 halo solution (...)").
+        """
         try:
             return _halo.halo_orbit(self.libration_point, float(self.az_km), self.branch,
                                     constants)
@@ -69,26 +139,77 @@ class HaloSpec:
                              f"solution ({e})") from None
 
 def tof_interval(tof_days):
+    """The TOF bounds [d] checked: interval("tof_days", ...) with a positive lower bound.
+
+    Parameters
+    ----------
+    tof_days : pair
+        (lower, upper) time of flight [d].
+
+    Returns
+    -------
+    tuple (float, float)
+        The bounds [d].
+
+    Raises
+    ------
+    ValueError
+        For an invalid pair or lower <= 0.
+    """
     tb = interval("tof_days", tof_days)
     if tb[0] <= 0:
         raise ValueError(f"tof_days lower bound must be > 0, got {tb[0]}")
     return tb
 
 def tau_interval(name, b, orbit):
-    """Bounds of a time on a halo orbit [TU]: given, or the whole period [0, T_h]."""
+    """Bounds of a time on a halo orbit [TU]: given, or the whole period [0, T_h].
+
+    Parameters
+    ----------
+    name : str
+        The field's name, named in the error.
+    b : pair or None
+        Given bounds [TU], or None.
+    orbit : HaloOrbit
+        The orbit whose period is the default.
+
+    Returns
+    -------
+    tuple (float, float)
+        The bounds [TU].
+
+    Raises
+    ------
+    ValueError
+        For an invalid pair.
+    """
     return interval(name, b) or (0.0, orbit.T_h)
 
 def check_spacecraft(sc):
+    """Require a spacecraft.Spacecraft (m0 kg, T_max N, Isp s).
+
+    Parameters
+    ----------
+    sc : object
+        The value to check.
+
+    Raises
+    ------
+    ValueError
+        When sc is not a Spacecraft.
+    """
     if not isinstance(sc, Spacecraft):
         raise ValueError(f"spacecraft must be a Spacecraft, got {type(sc).__name__}")
 
 class ToHalo:
     """What every CR3BP problem that ends on a halo shares: the arrival orbit, the speed
     unit, and whether the departure carries a kick (dv0_bounds_km_s upper > 0; a problem
-    without that field has none: a halo departure, section 5.4.1)."""
+    without that field has none: a halo departure, section 5.4.1).
+    """
 
     @property
     def halo2(self):
+        """The arrival halo orbit (HaloOrbit of `arrival`)."""
         return self.arrival.orbit(self.constants)
 
     @property
@@ -98,12 +219,19 @@ class ToHalo:
 
     @property
     def kick(self) -> bool:
+        """Whether the departure has the optional initial kick (dv0_bounds_km_s upper > 0)."""
         return getattr(self, "dv0_bounds_km_s", (0.0, 0.0))[1] > 0.0
 
     def periods(self) -> np.ndarray:
         """Per chi component, the period of a phase (a time on a halo orbit [TU], an angle of
         the departure orbit [rad]) whose bounds span a whole period, else NaN: chi and
-        chi + period are the same transfer, so the NLP may cross such a bound (nlp.py)."""
+        chi + period are the same transfer, so the NLP may cross such a bound (nlp.py).
+
+        Returns
+        -------
+        array (n,)
+            Period per chi component, in chi units, or NaN.
+        """
         per = np.asarray(self._phase_periods(), float)
         span = self.upper() - self.lower()
         full = np.isfinite(per) & (span >= per * (1.0 - 1e-12))
@@ -116,7 +244,8 @@ class CurveToHaloChi(ToHalo):
     """chi = (TOF [TU], tau on the departure curve [TU], tau_h on the arrival halo [TU]), for
     departures that are a curve in time (a halo orbit, the spiral). A subclass gives
     `_departure_curve()` (an object with state(t) and its t-derivative) and the bound
-    attributes named in `_chi_bounds`."""
+    attributes named in `_chi_bounds`.
+    """
     _chi_bounds = ("tau_h1_bounds", "tau_h2_bounds")
 
     def _departure_curve(self):
@@ -132,19 +261,65 @@ class CurveToHaloChi(ToHalo):
         return [math.nan, dep, self.halo2.T_h] + [math.nan] * (len(self.chi_names) - 3)
 
     def lower(self):
+        """Lower bounds of chi (section 5.4.1).
+
+        Returns
+        -------
+        array (3,)
+            [TOF [TU], tau on the departure curve [TU], tau_h [TU]].
+        """
         dep, arr = (getattr(self, n) for n in self._chi_bounds)
         return np.array([self.constants.days_to_tu(self.tof_days[0]), dep[0], arr[0]])
 
     def upper(self):
+        """Upper bounds of chi (section 5.4.1).
+
+        Returns
+        -------
+        array (3,)
+            [TOF [TU], tau on the departure curve [TU], tau_h [TU]].
+        """
         dep, arr = (getattr(self, n) for n in self._chi_bounds)
         return np.array([self.constants.days_to_tu(self.tof_days[1]), dep[1], arr[1]])
 
     def boundary(self, chi):
+        """The fixed boundary states of the TPBVP at chi: x0(chi), x_f(chi) and the TOF.
+
+        Parameters
+        ----------
+        chi : array (3,)
+            (TOF [TU], tau [TU], tau_h [TU]), in chi_names order.
+
+        Returns
+        -------
+        x0 : array (6,) or (7,)
+            The departure state (synodic, nondimensional; [r, v, m] with m in m0 units for a
+            departure whose mass varies, the spiral).
+        xf : array (6,)
+            The arrival halo point.
+        tof : float
+            Time of flight [TU].
+        """
         tof, t1, t2 = (float(v) for v in chi)
         return self._departure_curve().state(t1), self.halo2.state(t2), tof
 
     def boundary_jacobian(self, chi):
-        """(dx0/dchi (len x0, 3), dxf/dchi (6, 3), dtof/dchi (3,))."""
+        """(dx0/dchi (len x0, 3), dxf/dchi (6, 3), dtof/dchi (3,)).
+
+        Parameters
+        ----------
+        chi : array (3,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        d0 : array (len x0, 3)
+            dx0/dchi: the departure curve's rate in the tau column.
+        df : array (6, 3)
+            dxf/dchi: the halo's rate in the tau_h column.
+        dt : array (3,)
+            dTOF/dchi = [1, 0, 0].
+        """
         tof, t1, t2 = (float(v) for v in chi)
         rate = np.asarray(self._departure_rate(t1), float)
         d0 = np.zeros((len(rate), 3))
@@ -157,7 +332,30 @@ class CurveToHaloChi(ToHalo):
 class HaloToHaloProblem(CurveToHaloChi):
     """Section 5.5.3: departure from a point of one halo (tau_h1), rendezvous with a point
     of another (tau_h2). Default: the paper's L1 -> L2, A_z = 8000 km, 1000 kg, 0.5 N, 3000 s,
-    TOF in [5, 35] d, tau bounds [0, T_h] (Table 9)."""
+    TOF in [5, 35] d, tau bounds [0, T_h] (Table 9).
+
+    chi = (tof [TU], tau_h1 [TU], tau_h2 [TU]).
+
+    Parameters
+    ----------
+    name : str, optional
+        The problem's name.
+    spacecraft : Spacecraft, optional
+        m0 [kg], T_max [N], Isp [s].
+    departure, arrival : HaloSpec, optional
+        The two halos.
+    tof_days : tuple (float, float), optional
+        TOF bounds [d], lower > 0.
+    tau_h1_bounds, tau_h2_bounds : tuple (float, float) or None, optional
+        Phase bounds [TU]; None: the whole period [0, T_h].
+    constants : SystemConstants, optional
+        The CR3BP system (default EARTH_MOON).
+
+    Raises
+    ------
+    ValueError
+        For an invalid field, or a halo that has no solution.
+    """
     name: str = "l1halo-l2halo"
     spacecraft: Spacecraft = Spacecraft(1000.0, 0.5, 3000.0)
     departure: HaloSpec = HaloSpec("L1", 8000.0)
@@ -180,6 +378,7 @@ class HaloToHaloProblem(CurveToHaloChi):
 
     @property
     def halo1(self):
+        """The departure halo orbit (HaloOrbit of `departure`)."""
         return self.departure.orbit(self.constants)
 
     act_origin = (0.0, 0.0, 0.0)
@@ -188,6 +387,19 @@ class HaloToHaloProblem(CurveToHaloChi):
         return self.halo1
 
     def departure_record(self, chi):
+        """The record's "departure" entry at chi (cr3bp.store format).
+
+        Parameters
+        ----------
+        chi : array (3,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        dict
+            type "halo", the halo's point, A_z [km], branch, state0, period [TU], tau_h [TU] and
+            the departure state.
+        """
         t1 = float(chi[1])
         h = self.halo1
         return dict(type="halo", libration_point=self.departure.libration_point,
@@ -196,14 +408,50 @@ class HaloToHaloProblem(CurveToHaloChi):
                     tau_h=t1, state=list(map(float, h.state(t1))))
 
     def arrival_record(self, chi):
+        """The record's "arrival" entry at chi (halo_arrival_record at tau_h2).
+
+        Parameters
+        ----------
+        chi : array (3,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        dict
+            The arrival halo point's record entry.
+        """
         return halo_arrival_record(self.arrival, self.halo2, float(chi[2]))
 
     def spec(self):
+        """The record's "problem" entry: name and bounds.
+
+        Returns
+        -------
+        dict
+            name, tof_days [d], tau_h1_bounds and tau_h2_bounds [TU].
+        """
         return dict(name=self.name, tof_days=list(self.tof_days),
                     tau_h1_bounds=list(self.tau_h1_bounds),
                     tau_h2_bounds=list(self.tau_h2_bounds))
 
 def halo_arrival_record(spec: HaloSpec, h, tau):
+    """The record entry of a halo point (departure or arrival).
+
+    Parameters
+    ----------
+    spec : HaloSpec
+        The halo's definition.
+    h : HaloOrbit
+        The orbit.
+    tau : float
+        The point's phase [TU].
+
+    Returns
+    -------
+    dict
+        type "halo", libration_point, az_km [km], branch, halo_state0, halo_period [TU],
+        tau_h [TU] and the state there (synodic, nondimensional).
+    """
     return dict(type="halo", libration_point=spec.libration_point, az_km=float(spec.az_km),
                 branch=spec.branch, halo_state0=list(map(float, h.state0)),
                 halo_period=float(h.T_h), tau_h=float(tau),
@@ -225,7 +473,20 @@ def kick_direction(Omega, inc, theta, alpha0, delta0):
     of the circular orbit: alpha0 [rad] in the orbit plane from the velocity u_t toward the
     radial u_r, delta0 [rad] out of the plane toward the orbit normal u_h = u_r x u_t:
         u = cos(delta0) (cos(alpha0) u_t + sin(alpha0) u_r) + sin(delta0) u_h.
-    (alpha0, delta0) = (0, 0) is a prograde (tangential) kick."""
+    (alpha0, delta0) = (0, 0) is a prograde (tangential) kick.
+
+    Parameters
+    ----------
+    Omega, inc, theta : float
+        The circular orbit's node, inclination and argument of latitude [rad].
+    alpha0, delta0 : float
+        The kick's in-plane and out-of-plane angles [rad].
+
+    Returns
+    -------
+    array (3,)
+        u, in the geocentric inertial frame (synodic axes at t0).
+    """
     u_r, u_t, u_h = _circular_frame(Omega, inc, theta)
     cd = math.cos(delta0)
     return cd * (math.cos(alpha0) * u_t + math.sin(alpha0) * u_r) + math.sin(delta0) * u_h
@@ -236,7 +497,26 @@ def circular_state(r0_lu, Omega, inc, theta, mu, dv0_vu=0.0, alpha0=0.0, delta0=
     frame that coincides with the synodic axes at t0 (x toward the Moon, z the Moon's orbit
     normal). Velocity: v_synodic = v_inertial - z x r_geocentric (unit angular rate).
     dv0_vu [L/TU] > 0 adds the impulse dv0_vu kick_direction(...) to the velocity (the same
-    vector in both frames at t0: the position is unchanged by it)."""
+    vector in both frames at t0: the position is unchanged by it).
+
+    Parameters
+    ----------
+    r0_lu : float
+        Orbit radius [L].
+    Omega, inc, theta : float
+        Node, inclination, argument of latitude [rad].
+    mu : float
+        The CR3BP mass parameter (the Earth's GM is 1 - mu).
+    dv0_vu : float, optional
+        Kick magnitude [L/TU] (0: none).
+    alpha0, delta0 : float, optional
+        Kick angles [rad] (kick_direction).
+
+    Returns
+    -------
+    array (6,)
+        [r, v] in the synodic frame, nondimensional (barycentric: the Earth at x = -mu).
+    """
     u_r, u_t, _ = _circular_frame(Omega, inc, theta)
     r = r0_lu * u_r
     v = math.sqrt((1.0 - mu) / r0_lu) * u_t
@@ -247,7 +527,26 @@ def circular_state(r0_lu, Omega, inc, theta, mu, dv0_vu=0.0, alpha0=0.0, delta0=
 
 def circular_state_jacobian(r0_lu, Omega, inc, theta, mu, *kick, h=1e-6):
     """d state / d (Omega, inc, theta[, dv0_vu, alpha0, delta0]) (6, 3 or 6), central
-    differences of the closed form; `kick` = (dv0_vu, alpha0, delta0) or nothing."""
+    differences of the closed form; `kick` = (dv0_vu, alpha0, delta0) or nothing.
+
+    Parameters
+    ----------
+    r0_lu : float
+        Orbit radius [L].
+    Omega, inc, theta : float
+        Node, inclination, argument of latitude [rad].
+    mu : float
+        The CR3BP mass parameter.
+    *kick : float
+        (dv0_vu [L/TU], alpha0 [rad], delta0 [rad]), or nothing.
+    h : float, optional
+        The difference step (rad, or L/TU for dv0).
+
+    Returns
+    -------
+    array (6, 3) or (6, 6)
+        d state / d (angles [, kick]), per rad or per L/TU.
+    """
     base = [Omega, inc, theta, *kick]
     out = np.zeros((6, len(base)))
     for j in range(len(base)):
@@ -259,7 +558,24 @@ def circular_state_jacobian(r0_lu, Omega, inc, theta, mu, *kick, h=1e-6):
     return out
 
 def dv0_interval(b):
-    """(lo, hi) [km/s] with 0 <= lo < hi <= DV0_MAX_KM_S, or (0, 0) = no kick."""
+    """(lo, hi) [km/s] with 0 <= lo < hi <= DV0_MAX_KM_S, or (0, 0) = no kick.
+
+    Parameters
+    ----------
+    b : pair
+        The kick-magnitude bounds [km/s].
+
+    Returns
+    -------
+    tuple (float, float)
+        The bounds [km/s].
+
+    Raises
+    ------
+    ValueError
+        For an invalid pair, lo < 0, hi above DV0_MAX_KM_S (5 km/s), or lo >= hi other than
+        (0, 0).
+    """
     name = "dv0_bounds_km_s"
     try:
         lo, hi = b
@@ -286,7 +602,38 @@ class CircularToHaloProblem(ToHalo):
     chi; x0 is the circular state plus the impulse. The impulse is free: it costs no
     propellant of the low-thrust system (m(t0) = m0), as a launcher's upper stage or the
     chemical part of a hybrid system would give it, the paper's view; so m_f is that of the
-    low-thrust leg alone."""
+    low-thrust leg alone.
+
+    chi = (tof [TU], Omega [rad], i [rad], theta [rad], tau_h [TU] [, dv0_km_s [km/s],
+    alpha0 [rad], delta0 [rad]]).
+
+    Parameters
+    ----------
+    name : str, optional
+        The problem's name.
+    spacecraft : Spacecraft, optional
+        m0 [kg], T_max [N], Isp [s].
+    r0_km : float, optional
+        The circular orbit's radius [km], above the Earth's surface and below the Earth-Moon
+        distance.
+    arrival : HaloSpec, optional
+        The arrival halo.
+    tof_days : tuple (float, float), optional
+        TOF bounds [d], lower > 0.
+    omega_bounds, inc_bounds, theta_bounds : tuple (float, float), optional
+        Bounds of Omega, i, theta [rad].
+    tau_h_bounds : tuple (float, float) or None, optional
+        Phase bounds on the halo [TU]; None: [0, T_h].
+    constants : SystemConstants, optional
+        The CR3BP system (default EARTH_MOON).
+    dv0_bounds_km_s : tuple (float, float), optional
+        Kick-magnitude bounds [km/s]; (0, 0): no kick.
+
+    Raises
+    ------
+    ValueError
+        For an invalid field (named), or a halo that has no solution.
+    """
     name: str = "circular-l1halo"
     spacecraft: Spacecraft = Spacecraft(1500.0, 0.33, 3800.0)
     r0_km: float = 125000.0
@@ -329,10 +676,12 @@ class CircularToHaloProblem(ToHalo):
 
     @property
     def act_origin(self):
+        """The ACT frame's origin: the Earth, (-mu, 0, 0)."""
         return (-self.constants.mu, 0.0, 0.0)
 
     @property
     def r0_lu(self):
+        """The circular orbit's radius [L]."""
         return self.r0_km / self.constants.length_km
 
     def _bounds_at(self, k):
@@ -350,19 +699,64 @@ class CircularToHaloProblem(ToHalo):
             [math.nan] * (len(self.chi_names) - 5)
 
     def lower(self):
+        """Lower bounds of chi, in chi_names order (TU, rad, km/s).
+
+        Returns
+        -------
+        array (5,) or (8,)
+            The bounds (with the kick: dv0 lower, -pi, -pi/2 appended).
+        """
         return self._bounds_at(0)
 
     def upper(self):
+        """Upper bounds of chi, in chi_names order (TU, rad, km/s).
+
+        Returns
+        -------
+        array (5,) or (8,)
+            The bounds (with the kick: dv0 upper, pi, pi/2 appended).
+        """
         return self._bounds_at(1)
 
     def boundary(self, chi):
+        """The fixed boundary states of the TPBVP at chi.
+
+        Parameters
+        ----------
+        chi : array (5,) or (8,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        x0 : array (6,)
+            The circular state (plus the kick), synodic, nondimensional.
+        xf : array (6,)
+            The halo point at tau_h.
+        tof : float
+            Time of flight [TU].
+        """
         a = self._departure_args(chi)
         return (circular_state(self.r0_lu, *a[:3], self.constants.mu, *a[3:]),
                 self.halo2.state(float(chi[4])), float(chi[0]))
 
     def boundary_jacobian(self, chi):
         """(dx0/dchi (6, n), dxf/dchi (6, n), dtof/dchi (n,)), n = len(chi_names); the
-        dv0 column per km/s."""
+        dv0 column per km/s.
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        d0 : array (6, n)
+            dx0/dchi (angles by central differences of circular_state).
+        df : array (6, n)
+            dxf/dchi (the halo's rate in the tau_h column).
+        dt : array (n,)
+            dTOF/dchi.
+        """
         n = len(self.chi_names)
         a = self._departure_args(chi)
         d0, df, dt = np.zeros((6, n)), np.zeros((6, n)), np.zeros(n)
@@ -375,6 +769,19 @@ class CircularToHaloProblem(ToHalo):
         return d0, df, dt
 
     def departure_record(self, chi):
+        """The record's "departure" entry at chi (cr3bp.store format).
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        dict
+            type "circular", r0_km, Omega, i, theta [rad], the state; with the kick also dv0_km_s,
+            its direction (alpha0, delta0, unit vector) and the unkicked circular_state.
+        """
         a = self._departure_args(chi)
         O, i, th = a[:3]
         mu = self.constants.mu
@@ -393,9 +800,29 @@ class CircularToHaloProblem(ToHalo):
         return rec
 
     def arrival_record(self, chi):
+        """The record's "arrival" entry at chi (halo_arrival_record at tau_h).
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in chi_names order.
+
+        Returns
+        -------
+        dict
+            The arrival halo point's record entry.
+        """
         return halo_arrival_record(self.arrival, self.halo2, float(chi[4]))
 
     def spec(self):
+        """The record's "problem" entry: name, r0 and bounds.
+
+        Returns
+        -------
+        dict
+            name, r0_km, tof_days [d], omega, inc, theta bounds [rad], tau_h_bounds [TU] and,
+            with the kick on, dv0_bounds_km_s.
+        """
         return dict(name=self.name, r0_km=self.r0_km, tof_days=list(self.tof_days),
                     omega_bounds=list(self.omega_bounds), inc_bounds=list(self.inc_bounds),
                     theta_bounds=list(self.theta_bounds), tau_h_bounds=list(self.tau_h_bounds),

@@ -1,16 +1,14 @@
-"""The transfer problem definition: one plain-data type for the whole pipeline.
-
-Problems are dicts/JSON/YAML on disk and on the wire, validated on load: every error names
-the offending field.
-"""
+"""Paper 001's Earth-Moon CR3BP problems (dynamics "cr3bp") as the pipeline carries them:
+the definition (cr3bp.definition's dict), the method and the search settings of
+method=multistep, validated with errors naming the field."""
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from orbit_opt.cr3bp.definition import from_definition, optional_definition_keys
 from orbit_opt.errors import ProblemError
 from orbit_opt.problem import (
+    DefinitionProblem,
     SearchSettings,
     apply_overrides,
     check_search,
@@ -28,7 +26,27 @@ class CR3BPSearchSettings(SearchSettings):
     """SearchSettings for CR3BP problems, plus the route's budget: ACT starts per energy row
     (Table 10's box), tangential ACT starts (k T_max along the velocity; multi-revolution
     geocentric departures), the bang-bang NLP's trust box (scaled chi), re-centrings and
-    tracked-step halvings, and the global stage's restarts."""
+    tracked-step halvings, and the global stage's restarts.
+
+    Parameters
+    ----------
+    population, generations, f, cr, seed, candidates
+        As in SearchSettings (defaults here: 16 rows, 4 generations).
+    energy_starts : int, optional
+        ACT starts per energy row (0-100).
+    tangential_starts : list of float, optional
+        Extra energy starts, each k in (0, 1]: thrust k T_max along the velocity (at most 20).
+    nlp_radius : float, optional
+        Half-width of the bang-bang NLP's trust box, scaled chi, in (0, 1].
+    nlp_rounds : int, optional
+        Re-centred rounds of the bang-bang NLP (0-10000).
+    nlp_iterations : int, optional
+        SLSQP iterations per round (1-1000).
+    nlp_halvings : int, optional
+        Tracked-step halvings before a point counts as failed (0-30).
+    restarts : int, optional
+        DE restarts while no candidate's route converged (0-100).
+    """
     population: int = 16
     generations: int = 4
     energy_starts: int = 4
@@ -42,29 +60,56 @@ class CR3BPSearchSettings(SearchSettings):
     restarts: int = 0
 
 @dataclass
-class CR3BPProblem:
-    """A CR3BP transfer as the pipeline carries it: the definition (cr3bp.problems
+class CR3BPProblem(DefinitionProblem):
+    """A CR3BP transfer as the pipeline carries it: the definition (cr3bp.definition
     from_definition's dict: spacecraft kg / N / s, halos by libration point and A_z km,
-    TOF bounds in days, phases in TU, angles in rad) plus how to solve it."""
-    name: str
-    definition: dict
-    description: str = ""
-    method: str = "auto"
+    TOF bounds in days, phases in TU, angles in rad) plus how to solve it.
+
+    Parameters
+    ----------
+    name : str
+        Letters, digits and - _ . only; must equal definition["name"].
+    definition : dict
+        cr3bp.definition's form (its "type": halo_to_halo, circular_to_halo, gto_to_halo).
+    description : str, optional
+        Free text.
+    method : str, optional
+        "auto" or "multistep" (both the multistep route).
+    search : CR3BPSearchSettings, optional
+        The DE over chi and the route's budget.
+    dynamics : str, optional
+        Always "cr3bp".
+    """
     search: CR3BPSearchSettings = field(default_factory=CR3BPSearchSettings)
     dynamics: str = CR3BP
 
     @property
     def transfer(self):
-        """The cr3bp.problems dataclass (HaloToHaloProblem or CircularToHaloProblem)."""
+        """The cr3bp.problem / cr3bp.gto dataclass (HaloToHaloProblem, CircularToHaloProblem or
+        GtoToHaloProblem), built from the definition on each access.
+        """
         return from_definition(self.definition)
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True)
-
     def with_overrides(self, overrides: list[str]) -> "CR3BPProblem":
+        """Apply "section.key=value" strings (e.g. search.seed=3, definition.tof_days=10,30); a
+        definition key left out while off (optional_definition_keys, e.g. the kick) can be set
+        too.
+
+        Parameters
+        ----------
+        overrides : list of str
+            "dotted.key=value" items (problem.apply_overrides).
+
+        Returns
+        -------
+        CR3BPProblem
+            A new validated problem.
+
+        Raises
+        ------
+        ProblemError
+            For an unknown key, an unparsable value, or an invalid result.
+        """
         d = self.to_dict()
         # options a definition leaves out while they are off (e.g. the circular kick) can
         # still be set by an override
@@ -74,15 +119,44 @@ class CR3BPProblem:
                 d["definition"].setdefault(k, v)
         return cr3bp_from_dict(apply_overrides(d, overrides))
 
-    def evaluation_budget(self) -> tuple[int, int]:
-        s = self.search
-        return s.population, s.population * (s.generations + 1)
 
 def cr3bp_from_dict(data: dict) -> CR3BPProblem:
+    """A validated CR3BPProblem from its plain-data dict.
+
+    Parameters
+    ----------
+    data : dict
+        name, definition and optionally description, method, search, dynamics.
+
+    Returns
+    -------
+    CR3BPProblem
+        The problem, checked by validate_cr3bp.
+
+    Raises
+    ------
+    ProblemError
+        On any unknown, missing or invalid field; the message names it.
+    """
     return envelope_from_dict(CR3BPProblem, CR3BPSearchSettings, data, validate_cr3bp)
 
 
 def validate_cr3bp(p: CR3BPProblem) -> None:
+    """Raise ProblemError naming the field on any invalid entry of a CR3BPProblem.
+
+    Checks the dynamics, name and method, that the definition builds a transfer of the same
+    name (its errors under "definition."), and the search settings.
+
+    Parameters
+    ----------
+    p : CR3BPProblem
+        The problem to check.
+
+    Raises
+    ------
+    ProblemError
+        For the first invalid field.
+    """
     if p.dynamics != CR3BP:
         raise ProblemError(f"dynamics: expected {CR3BP!r}, got {p.dynamics!r}")
     if not isinstance(p.name, str) or not p.name.strip() or \
@@ -95,7 +169,7 @@ def validate_cr3bp(p: CR3BPProblem) -> None:
         raise ProblemError("definition: expected a mapping (a CR3BP transfer)")
     try:
         tp = p.transfer
-    except (TypeError, ValueError) as exc:   # cr3bp.problems names the field
+    except (TypeError, ValueError) as exc:   # cr3bp.definition names the field
         raise ProblemError(f"definition.{exc}") from None
     if tp.name != p.name:
         raise ProblemError(f"definition.name: {tp.name!r} differs from name {p.name!r}")

@@ -4,7 +4,8 @@ Units in the file: CR3BP length and time units (mu, length_unit_km, time_unit_s 
 mass in kg. Costates are scaled so that the cost J = m0 - m_f is in kg:
 lambda_r [kg / L], lambda_v [kg TU / L], lambda_m [-]; then with c = Isp g0 in L/TU and
 T = T_max in kg L / TU^2,
-    rho = 1 - c |lambda_v| / m - lambda_m,   u = 1 if rho < 0 else 0,   alpha = -lambda_v/|lambda_v|
+    rho = 1 - c |lambda_v| / m - lambda_m,   u = 1 if rho < 0 else 0,
+    alpha = -lambda_v / |lambda_v|
     r' = v, v' = g1(r) + g2(v) + (T u / m) alpha, m' = -T u / c                (eqs. 1, 31-34)
     lambda_r' = -G1^T lambda_v, lambda_v' = -lambda_r - G2^T lambda_v,
     lambda_m' = -T u |lambda_v| / m^2                                            (eqs. 39-41)
@@ -21,6 +22,18 @@ from orbit_opt.solutions import SOLUTIONS_DIR
 
 
 def solution_path(case: str) -> str:
+    """The stored file of a CR3BP case.
+
+    Parameters
+    ----------
+    case : str
+        The case without the "paper001-" prefix (e.g. "l1halo-l2halo").
+
+    Returns
+    -------
+    str
+        SOLUTIONS_DIR/paper001-<case>.json.
+    """
     return os.path.join(SOLUTIONS_DIR, f"paper001-{case}.json")
 
 
@@ -30,6 +43,32 @@ def _f(v):
 
 def build_record(problem, chi, res, extra: dict | None = None, spiral: dict | None = None,
                  departure: dict | None = None) -> dict:
+    """The stored-solution record of a CR3BP transfer at chi (the module's units).
+
+    Parameters
+    ----------
+    problem : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
+        The transfer.
+    chi : array (n,)
+        The parametric vector, in the problem's chi_names order.
+    res : LegResult
+        The converged leg at chi (internal units: m_f in m0, z = lambda(t0) per m0, and with
+        multiple shooting the interior nodes' 14-vectors).
+    extra : dict, optional
+        More keys, added last.
+    spiral : dict, optional
+        The "spiral" entry (default: problem.spiral_record(chi) where there is one).
+    departure : dict, optional
+        The "departure" entry (default: problem.departure_record(chi)).
+
+    Returns
+    -------
+    dict
+        problem, dynamics "cr3bp", mu, length_unit_km, time_unit_s, spacecraft, departure,
+        arrival, legs (one per shooting segment: t0, t1 [TU], x0 [r, v, m kg], lambda0 with J
+        in kg), m_f_kg, switch_times [TU], chi by name, tof_days, residual_norm (and spiral,
+        total_days after a spiral).
+    """
     c = problem.constants
     sc = problem.spacecraft
     m0 = sc.m0_kg
@@ -67,8 +106,9 @@ def build_record(problem, chi, res, extra: dict | None = None, spiral: dict | No
 def _legs(problem, x0, leg_m0, tof, res, m0):
     """One leg [t0, t1] per shooting segment: x0 [r, v (nondimensional), m kg], lambda0 [7]
     (J in kg). Single shooting: one leg. Multiple shooting (res.z = lambda(t0) and the
-    14-vectors at the interior nodes, multishoot.py): the segments in order, each with its
-    own node state, so a checker can re-propagate each one and test the continuity."""
+    14-vectors at the interior nodes, segmented_leg.py): the segments in order, each with its
+    own node state, so a checker can re-propagate each one and test the continuity.
+    """
     z = np.asarray(res.z, float)
     lam0 = z[:7].copy()
     lam0[:6] *= m0
@@ -89,6 +129,22 @@ def _legs(problem, x0, leg_m0, tof, res, m0):
 
 
 def save(case: str, record: dict, path: str | None = None) -> str:
+    """Write a record (indented, full precision).
+
+    Parameters
+    ----------
+    case : str
+        The case without the "paper001-" prefix.
+    record : dict
+        The record (build_record's format).
+    path : str, optional
+        The file; default solution_path(case).
+
+    Returns
+    -------
+    str
+        The path written.
+    """
     path = path or solution_path(case)
     with open(path, "w") as f:
         json.dump(record, f, indent=1)
@@ -97,5 +153,19 @@ def save(case: str, record: dict, path: str | None = None) -> str:
 
 
 def load(case: str, path: str | None = None) -> dict:
+    """A stored CR3BP record.
+
+    Parameters
+    ----------
+    case : str
+        The case without the "paper001-" prefix.
+    path : str, optional
+        The file; default solution_path(case).
+
+    Returns
+    -------
+    dict
+        The record.
+    """
     with open(path or solution_path(case)) as f:
         return json.load(f)

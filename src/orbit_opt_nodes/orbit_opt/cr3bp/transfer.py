@@ -29,6 +29,39 @@ from orbit_opt.cr3bp.nlp import ChiEvaluator, Point, optimise_tr
 
 @dataclass(frozen=True)
 class PipelineOptions:
+    """Settings of solve_transfer's stages.
+
+    Parameters
+    ----------
+    n_global : int, optional
+        Sobol points of the global stage (a power of 2 is balanced).
+    energy_starts : int, optional
+        ACT starts per point in the global stage.
+    smooth_nlp : bool, optional
+        Run stage 3, the NLP on the smoothed family (slow).
+    bb_radius : float, optional
+        Trust box (scaled chi) of the bang-bang NLP.
+    top_k : int, optional
+        Best global points carried to the fuel stage.
+    p_nlp : float, optional
+        Smoothing parameter (eq. 30) of the fuel stage's end and the smoothed NLP.
+    nlp_iter_smooth : int, optional
+        SLSQP iterations per round of the smoothed NLP.
+    nlp_iter_bb : int, optional
+        SLSQP iterations per round of the bang-bang NLP.
+    bb_rounds : int, optional
+        Re-centred rounds of the bang-bang NLP (nlp.optimise_tr).
+    seed : int, optional
+        Seed of the Sobol sample and the ACT starts.
+    tangential_starts : tuple of float, optional
+        Extra energy starts per point: ACT (0, 0, 0, 0, k T_max, 0), thrust k T_max along the
+        velocity (multi-revolution geocentric departures).
+    util_max : float or None, optional
+        Rank the global points by energy m_f minus (utilisation - util_max)+ (None: by energy
+        m_f alone).
+    route : RouteOptions, optional
+        The leg route's settings (ACT box, fuel starts, bang-bang walk).
+    """
     n_global: int = 64               # Sobol points (a power of 2 is balanced)
     energy_starts: int = 4           # ACT starts per point in the global stage
     smooth_nlp: bool = False         # stage 3 (slow: see docs/research-log/cr3bp-halo.md)
@@ -44,7 +77,7 @@ class PipelineOptions:
     # geocentric departures, where random ACT starts almost never converge)
     tangential_starts: tuple = ()
     # rank the global points by energy m_f minus (utilisation - util_max)+, utilisation =
-    # energy propellant / (T_max / c x TOF) (as strategies/cr3bp_work.row_costs); None: by
+    # energy propellant / (T_max / c x TOF) (as cr3bp/work.row_costs); None: by
     # energy m_f alone
     util_max: float | None = None
     route: RouteOptions = RouteOptions()
@@ -52,6 +85,21 @@ class PipelineOptions:
 
 @dataclass
 class TransferSolution:
+    """The result of solve_transfer.
+
+    Parameters
+    ----------
+    chi : array (n,)
+        The optimum, in the problem's chi_names order (phases wrapped into their box).
+    res : LegResult
+        Its bang-bang leg.
+    grad : array (n,)
+        Costate gradient of m_f there [m0 per chi unit].
+    stages : list, optional
+        (name, wall_s, info) per stage.
+    candidates : list, optional
+        (energy m_f [m0 units], chi) of the top_k global points.
+    """
     chi: np.ndarray
     res: LegResult
     grad: np.ndarray                 # costate gradient of m_f (internal / unit chi)
@@ -60,11 +108,31 @@ class TransferSolution:
 
     @property
     def converged(self):
+        """Whether the final leg is a converged bang-bang extremal."""
         return self.res.converged
 
 
 def global_energy_stage(problem, leg: LegSolver, opts: PipelineOptions):
-    """[(energy m_f, chi, z_energy)] over a seeded Sobol sample, best first."""
+    """[(energy m_f, chi, z_energy)] over a seeded Sobol sample, best first.
+
+    At each point the energy TPBVP is solved from the two nearest solved points' costates,
+    the tangential starts and opts.energy_starts ACT starts (first solution kept).
+
+    Parameters
+    ----------
+    problem : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
+        The transfer.
+    leg : LegSolver
+        The shooter.
+    opts : PipelineOptions
+        n_global, energy_starts, seed, tangential_starts, util_max, route.
+
+    Returns
+    -------
+    list of (float, array (n,), array (6,))
+        (energy-optimal m_f [m0 units], chi, lambda(t0)) of every converged point, by energy
+        m_f (or by the utilisation-penalised key when opts.util_max is set).
+    """
     lo, hi = problem.lower(), problem.upper()
     sob = qmc.Sobol(len(lo), scramble=True, seed=opts.seed)
     pts = lo + sob.random(opts.n_global) * (hi - lo)
@@ -99,6 +167,30 @@ def global_energy_stage(problem, leg: LegSolver, opts: PipelineOptions):
 
 def solve_transfer(problem, opts: PipelineOptions = PipelineOptions(), log=None,
                    leg: LegSolver | None = None) -> TransferSolution:
+    """From the search space to a verified fuel-optimal transfer: the module's five stages.
+
+    Parameters
+    ----------
+    problem : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
+        The transfer.
+    opts : PipelineOptions, optional
+        The stages' settings.
+    log : callable, optional
+        log(message) after each stage.
+    leg : LegSolver, optional
+        The shooter (default: one for the problem's spacecraft and constants).
+
+    Returns
+    -------
+    TransferSolution
+        The bang-bang optimum with its costate gradient and the stage log.
+
+    Raises
+    ------
+    RuntimeError
+        When a stage finds nothing: no energy solution in the box, no smoothed solution from
+        the best points, or no converged bang-bang extremal.
+    """
     log = log or (lambda *a: None)
     leg = leg or LegSolver(problem.spacecraft, problem.constants)
     stages = []

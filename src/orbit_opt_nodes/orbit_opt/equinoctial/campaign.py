@@ -21,6 +21,29 @@ from orbit_opt.search.de import DifferentialEvolution, Generation
 
 @dataclass
 class CampaignResult:
+    """The end of a campaign: its best point and how it was reached.
+
+    Parameters
+    ----------
+    status : str
+        "converged" (the archive holds an extremal) | "not_converged" | "cancelled".
+    chi : array (8,) or None
+        The best point (the archive's best, else the lowest J_mod), PARAMETER_NAMES order.
+    evaluation : Evaluation or None
+        Its evaluation at the refinement tolerance.
+    archive : Archive
+        The verified extremals (J_mod <= refinement.accept_j_mod).
+    evaluations : int
+        DE rows evaluated, all restarts.
+    generations : int
+        DE generations, all restarts.
+    wall_time_s : float
+        Wall time of the campaign [s].
+    history : list, optional
+        (restart, generation, best J, median J) per generation.
+    refined : list, optional
+        (restart, chi, Evaluation) of every polish.
+    """
     status: str                     # "converged" | "not_converged" | "cancelled"
     chi: np.ndarray
     evaluation: Evaluation
@@ -37,10 +60,30 @@ def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2,
     """k distinct individuals spread evenly over the rank order of a population (the final one,
     or the final one pooled with earlier snapshots).
 
-    Distinct: at least min_dist apart (bound-normalised) from every better one kept; only the
-    best pool_fraction of the distinct ones are eligible (for pooled snapshots). Spread
-    rather than top-k, because extremals were found from the 30th-50th best individuals of a
-    converged population, whose best sits in a local basin.
+    Distinct: at least min_dist apart (normalised by the population's spread per component)
+    from every better one kept; only the best pool_fraction of the distinct ones are
+    eligible (for pooled snapshots). Spread rather than top-k, because extremals were found
+    from the 30th-50th best individuals of a converged population, whose best sits in a
+    local basin.
+
+    Parameters
+    ----------
+    gen : Generation
+        The population and its J_mod costs.
+    k : int
+        Candidates wanted.
+    min_dist : float, optional
+        Smallest max-norm distance to a better kept one, in units of the population's spread
+        per component.
+    pool_fraction : float, optional
+        The best fraction of the distinct individuals eligible (at least k of them).
+    max_j_mod : float, optional
+        Individuals at or above this J_mod (or J_PENALTY) are not candidates.
+
+    Returns
+    -------
+    list of array (n,)
+        Up to k individuals (copies), best first.
     """
     span = np.ptp(gen.population, axis=0) + 1e-300
     order = np.argsort(gen.costs)
@@ -60,7 +103,20 @@ def distinct_candidates(gen: Generation, k: int, min_dist: float = 1e-2,
 
 
 def pooled(gen: Generation, snapshots: list) -> Generation:
-    """The final generation together with earlier population snapshots (population, costs)."""
+    """The final generation together with earlier population snapshots (population, costs).
+
+    Parameters
+    ----------
+    gen : Generation
+        The final generation.
+    snapshots : list of (array (N, n), array (N,))
+        Earlier (population, costs).
+
+    Returns
+    -------
+    Generation
+        gen with the snapshots' rows appended (gen itself without snapshots).
+    """
     if not snapshots:
         return gen
     pop = np.vstack([gen.population] + [p for p, _ in snapshots])
@@ -70,6 +126,34 @@ def pooled(gen: Generation, snapshots: list) -> Generation:
 
 
 class Campaign:
+    """Paper 000's IHM in one object: DE restarts, polishing of each restart's candidates, and
+    an archive of verified extremals.
+
+    Parameters
+    ----------
+    problem : Problem
+        Paper 000's problem (its de and refinement settings drive the campaign).
+    batch : callable, optional
+        batch(rows (m, 8)) -> J_mod (m,); default: TransferEvaluator(problem).batch in this
+        process.
+    refine : callable, optional
+        refine(chi) -> RefineResult; default Refiner(problem).refine when refinement is on.
+    candidates_per_run : int, optional
+        Candidates polished per restart; default min(refinement.candidates, max(1,
+        max_generations // 10)).
+    refine_many : callable, optional
+        refine_many(list of chi, accept) -> list of RefineResult or None (e.g. a process
+        pool's map); with accept, jobs after the first accepted one (in list order) may be
+        skipped (None). Default: refine, one after the other.
+    on_generation : callable, optional
+        on_generation(restart, Generation) after each generation.
+    should_stop : callable, optional
+        should_stop() -> bool, polled after each generation (cancel).
+    log : callable, optional
+        log(message) for progress lines.
+    snapshot_every : int, optional
+        Keep a population snapshot every this many generations for the candidate pool (0: off).
+    """
     def __init__(self, problem: Problem, batch: Callable | None = None,
                  refine: Callable | None = None, *, candidates_per_run: int | None = None,
                  refine_many: Callable | None = None,
@@ -111,6 +195,14 @@ class Campaign:
         return out + [None] * (len(chis) - len(out))
 
     def run(self) -> CampaignResult:
+        """Run every restart: DE, then the polish of its distinct candidates, each re-evaluated
+        at the refinement tolerance and archived when it is an extremal.
+
+        Returns
+        -------
+        CampaignResult
+            The archive's best (or the lowest J_mod point) with the campaign's counts.
+        """
         p = self.problem
         d = p.de
         t0 = time.time()

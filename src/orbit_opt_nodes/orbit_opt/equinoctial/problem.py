@@ -32,6 +32,26 @@ MAX_GENERATIONS = 1_000_000
 
 @dataclass
 class Orbit:
+    """A Keplerian orbit of paper 000's problems (initial or final), classical elements.
+
+    Parameters
+    ----------
+    a_km : float
+        Semi-major axis [km], > 0.
+    e : float
+        Eccentricity, 0 <= e < 1.
+    i_deg : float
+        Inclination [deg], in [0, 180) (MEE are prograde).
+    raan_deg : float
+        Right ascension of the ascending node [deg].
+    argp_deg : float, optional
+        Argument of perigee [deg].
+    true_anomaly_deg : float, optional
+        True anomaly [deg]; kept with the problem, not used by the evaluation (the departure
+        longitude is chi's x6_0_rad, the final one is free unless constrained_final[5]).
+    true_anomaly_free : bool, optional
+        Whether the true anomaly is free (kept with the problem, as true_anomaly_deg).
+    """
     a_km: float
     e: float
     i_deg: float
@@ -42,12 +62,50 @@ class Orbit:
 
 @dataclass
 class Spacecraft:
+    """Paper 000's spacecraft (section 5.1): thrust, mass and the exhaust velocity itself.
+
+    Parameters
+    ----------
+    max_thrust_n : float
+        Maximum thrust T_max [N].
+    initial_mass_kg : float
+        Initial mass m0 [kg].
+    exhaust_velocity_m_s : float
+        Effective exhaust velocity c [m/s] (paper 000: 3922.6 m/s).
+    """
     max_thrust_n: float
     initial_mass_kg: float
     exhaust_velocity_m_s: float
 
 @dataclass
 class DESettings:
+    """method=ihm's DE (paper 000 section 4.2, Table 1) and its evaluation tolerance.
+
+    Parameters
+    ----------
+    population : int, optional
+        DE population size, 5 to MAX_POPULATION (paper 000 Table 1: 100).
+    f : float, optional
+        Mutation factor F, in (0, 2].
+    cr : float, optional
+        Crossover probability CR, in [0, 1].
+    strategy : str, optional
+        DE variant; only "best1exp" (DE/best/1/exp).
+    max_generations : int, optional
+        Generations per restart, 1 to MAX_GENERATIONS.
+    j_mod_tolerance : float, optional
+        Stop a restart when the best J_mod is below it (>= 0).
+    stagnation_window : int, optional
+        Stop a restart after this many generations without improvement (>= 1).
+    seed : int, optional
+        Seed of restart 0; restart k uses seed + k (>= 0).
+    integration_tolerance : float, optional
+        heyoka tolerance of the DE's J_mod rows, in [1e-16, 1e-4].
+    self_adaptive : bool, optional
+        jDE self-adaptive F and CR (search.de).
+    restarts : int, optional
+        DE runs, 1-1000.
+    """
     population: int = 100          # paper 000 Table 1
     f: float = 0.8
     cr: float = 0.7
@@ -62,6 +120,27 @@ class DESettings:
 
 @dataclass
 class RefinementSettings:
+    """method=ihm's polish of DE candidates (refine.Refiner) and what counts as an extremal.
+
+    Parameters
+    ----------
+    enabled : bool, optional
+        Polish at all.
+    nelder_mead_max_iterations : int, optional
+        Nelder-Mead iterations of the first stage, 0 to 1e6 (0: shooting only).
+    candidates : int, optional
+        Distinct DE individuals polished per restart, 1-1000 (spread over the rank order).
+    shooting_tolerance : float, optional
+        Residual norm at which the shooting stages stop (> 0).
+    integration_tolerance : float, optional
+        heyoka tolerance of the refinement and of the final evaluation, in [1e-16, 1e-4].
+    accept_j_mod : float, optional
+        Unit-costate J_mod at or below which a refined point is an extremal (> 0).
+    max_candidate_j_mod : float, optional
+        DE individuals above this J_mod are not polished (> 0).
+    stop_at_first_extremal : bool, optional
+        Stop polishing at the first verified extremal in candidate order.
+    """
     enabled: bool = True
     nelder_mead_max_iterations: int = 1500
     # distinct DE individuals polished per restart, spread over the population's rank order
@@ -82,7 +161,21 @@ class RefinementSettings:
 
 @dataclass
 class ContinuationSettings:
-    """method=continuation (orbit_opt.strategies.continuation)."""
+    """method=continuation (orbit_opt.strategies.continuation).
+
+    Parameters
+    ----------
+    starts : int, optional
+        Families traced, from the shortest min-time transfers (1-100).
+    multistart_samples : int, optional
+        Random min-time starts scored by their residual (1-100000).
+    multistart_solves : int, optional
+        Best-scored starts solved by Levenberg-Marquardt (1-10000, <= multistart_samples).
+    seed : int, optional
+        Seed of the multistart (0 to 2^31 - 1).
+    max_family_points : int, optional
+        Most points traced per min-fuel family (2-100000).
+    """
     starts: int = 2                 # families traced, from the shortest min-time transfers
     multistart_samples: int = 400
     multistart_solves: int = 20
@@ -91,6 +184,44 @@ class ContinuationSettings:
 
 @dataclass
 class Problem:
+    """Paper 000's minimum-fuel transfer problem (dynamics "mee"), validated by validate().
+
+    chi = PARAMETER_NAMES: [lambda1_0 .. lambda5_0, lambda7_0 (canonical costates), x6_0_rad
+    (departure longitude [rad]), tf_s (time of flight [s])].
+
+    Parameters
+    ----------
+    name : str
+        Letters, digits and - _ . only.
+    initial_orbit, final_orbit : Orbit
+        Departure and target orbits.
+    spacecraft : Spacecraft
+        T_max [N], m0 [kg], c [m/s].
+    bounds : dict
+        chi name -> [lower, upper] for every name of PARAMETER_NAMES (DE box, eq. 26); the
+        costates canonical, x6_0_rad [rad], tf_s [s] (lower > 0).
+    description : str, optional
+        Free text.
+    constrained_final : list of bool, optional
+        Which final MEE x1..x6 are targeted (psi, eq. 29); the others are free, with
+        lambda_i(t_f) = 0 (default: x1..x5 targeted, x6 free).
+    mu_km3_s2 : float, optional
+        Gravitational parameter [km^3/s^2] (default MU_EARTH_KM3_S2).
+    du_km : float, optional
+        Distance unit [km] (paper 000: 6378.136 km).
+    cost_variant : str, optional
+        The J_mod variant of eq. (31), one of COST_VARIANTS.
+    unit_costate : bool, optional
+        Evaluate J_mod on the costate scaled to unit norm.
+    de : DESettings, optional
+        The DE of method=ihm.
+    refinement : RefinementSettings, optional
+        The polish of method=ihm.
+    method : str, optional
+        "auto", "ihm" or "continuation" (METHODS).
+    continuation : ContinuationSettings, optional
+        The settings of method=continuation.
+    """
     dynamics: ClassVar[str] = MEE
     name: str
     initial_orbit: Orbit
@@ -103,7 +234,8 @@ class Problem:
     du_km: float = DU_KM
     cost_variant: str = "eq31"
     # Evaluate J_mod on the costate scaled to unit norm: closes eq. (31)'s costate-scale
-    # loophole (docs/model-facts.md#costate-scale-loophole); psi and H_f/std are scale-free, only lambda6_f changes.
+    # loophole (docs/model-facts.md#costate-scale-loophole); psi and H_f/std are
+    # scale-free, only lambda6_f changes.
     unit_costate: bool = True
     de: DESettings = field(default_factory=DESettings)
     refinement: RefinementSettings = field(default_factory=RefinementSettings)
@@ -116,6 +248,7 @@ class Problem:
     # ---- derived quantities --------------------------------------------------------------
     @property
     def units(self) -> CanonicalUnits:
+        """The canonical units of this problem (DU = du_km, mu = 1 DU^3/TU^2)."""
         return CanonicalUnits(self.mu_km3_s2, self.du_km)
 
     @property
@@ -131,24 +264,54 @@ class Problem:
 
     @property
     def lower(self) -> list:
+        """Lower bounds of chi in PARAMETER_NAMES order (canonical costates, rad, s)."""
         return [float(self.bounds[n][0]) for n in PARAMETER_NAMES]
 
     @property
     def upper(self) -> list:
+        """Upper bounds of chi in PARAMETER_NAMES order (canonical costates, rad, s)."""
         return [float(self.bounds[n][1]) for n in PARAMETER_NAMES]
 
     def to_dict(self) -> dict:
+        """The problem as plain data (problem_from_dict's input).
+
+        Returns
+        -------
+        dict
+            Every field, nested dataclasses as dicts.
+        """
         return asdict(self)
 
     def to_json(self) -> str:
+        """The problem as JSON with sorted keys (problem_from_json's input; the cache key of
+        kinds.ProblemCache).
+
+        Returns
+        -------
+        str
+            json.dumps(to_dict(), sort_keys=True).
+        """
         return json.dumps(self.to_dict(), sort_keys=True)
 
     def copy(self) -> "Problem":
+        """A deep copy of the problem.
+
+        Returns
+        -------
+        Problem
+            An independent copy.
+        """
         return copy.deepcopy(self)
 
     def with_unit_costate(self) -> "Problem":
         """This problem judged on the unit-norm costate (refinement and shooting always are:
-        a true extremal, whatever the DE used)."""
+        a true extremal, whatever the DE used).
+
+        Returns
+        -------
+        Problem
+            self if unit_costate is already set, else a copy with it set.
+        """
         if self.unit_costate:
             return self
         q = self.copy()
@@ -156,11 +319,35 @@ class Problem:
         return q
 
     def with_overrides(self, overrides: list[str]) -> "Problem":
-        """Apply "section.key=value" strings (e.g. de.seed=7, bounds.tf_s=20000,40000)."""
+        """Apply "section.key=value" strings (e.g. de.seed=7, bounds.tf_s=20000,40000).
+
+        Parameters
+        ----------
+        overrides : list of str
+            "dotted.key=value" items (problem.apply_overrides).
+
+        Returns
+        -------
+        Problem
+            A new validated problem.
+
+        Raises
+        ------
+        ProblemError
+            For an unknown key, an unparsable value, or an invalid result.
+        """
         return problem_from_dict(apply_overrides(self.to_dict(), overrides))
 
     def evaluation_budget(self) -> tuple[int, int]:
-        """(population, population x generations x restarts): the manager's limits."""
+        """(population, population x generations x restarts): the manager's limits.
+
+        Returns
+        -------
+        population : int
+            Rows per DE generation.
+        total : int
+            Rows of the whole DE: population (max_generations + 1) restarts.
+        """
         d = self.de
         return d.population, d.population * (d.max_generations + 1) * d.restarts
 
@@ -170,11 +357,46 @@ _NESTED = {"initial_orbit": Orbit, "final_orbit": Orbit, "spacecraft": Spacecraf
 
 
 def problem_from_dict(data: dict) -> Problem:
+    """A validated Problem from its plain-data dict.
+
+    Parameters
+    ----------
+    data : dict
+        The problem's fields (Problem.to_dict's form); the nested sections are built as their
+        dataclasses, absent ones take their defaults.
+
+    Returns
+    -------
+    Problem
+        The problem, checked by validate().
+
+    Raises
+    ------
+    ProblemError
+        On any unknown, missing or invalid field; the message names it.
+    """
     p = build(Problem, data, "", nested=_NESTED)
     validate(p)
     return p
 
 def problem_from_json(text: str) -> Problem:
+    """A validated Problem from JSON text (problem_from_dict of the parsed text).
+
+    Parameters
+    ----------
+    text : str
+        The problem as JSON.
+
+    Returns
+    -------
+    Problem
+        The validated problem.
+
+    Raises
+    ------
+    ProblemError
+        On invalid JSON or any invalid field.
+    """
     try:
         return problem_from_dict(json.loads(text))
     except json.JSONDecodeError as exc:
@@ -194,7 +416,20 @@ def _validate_orbit(o: Orbit, where: str, du_km: float) -> None:
         raise ProblemError(f"{where}: perigee radius must be positive")
 
 def validate(p: Problem) -> None:
-    """Raise ProblemError naming the field on any unphysical or malformed entry."""
+    """Raise ProblemError naming the field on any unphysical or malformed entry.
+
+    Parameters
+    ----------
+    p : Problem
+        The problem to check (name, mu and DU, both orbits, spacecraft, constrained_final, the
+        bounds of every chi name, cost variant, method, and the de, refinement and
+        continuation settings).
+
+    Raises
+    ------
+    ProblemError
+        For the first invalid field; the message names it.
+    """
     if not isinstance(p.name, str) or not p.name.strip():
         raise ProblemError("name: must be a non-empty string")
     if not all(ch.isalnum() or ch in "-_." for ch in p.name):

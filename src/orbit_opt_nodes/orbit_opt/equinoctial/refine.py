@@ -22,16 +22,40 @@ from orbit_opt.propagation.status import Status
 
 @dataclass
 class RefineResult:
+    """A refined chi with its evaluation and the stages that led to it.
+
+    Parameters
+    ----------
+    chi : array (8,)
+        The refined parametric vector, in PARAMETER_NAMES order.
+    evaluation : Evaluation
+        Its evaluation at the refinement tolerance.
+    stages : list, optional
+        (stage name, J_mod after, evaluations) per stage, in order.
+    """
     chi: np.ndarray
     evaluation: Evaluation
     stages: list = field(default_factory=list)   # (stage name, J_mod after, evaluations)
 
     @property
     def residual_norm(self) -> float:
+        """The Euclidean norm of the evaluation's residuals (J_mod when it is finite)."""
         return float(np.linalg.norm(self.evaluation.residuals))
 
 
 def normalise_costate(chi) -> np.ndarray:
+    """chi with its six costate components [lambda1..5, lambda7]_0 scaled to unit norm.
+
+    Parameters
+    ----------
+    chi : array (8,)
+        The parametric vector, in PARAMETER_NAMES order.
+
+    Returns
+    -------
+    array (8,)
+        A copy; unchanged if the costate is zero.
+    """
     chi = np.array(chi, float)
     n = np.linalg.norm(chi[:6])
     if n > 0:
@@ -40,6 +64,17 @@ def normalise_costate(chi) -> np.ndarray:
 
 
 class Refiner:
+    """Paper 000's local refinement of a DE point: Nelder-Mead, then shooting polishes.
+
+    Works on the unit-costate version of the problem (Problem.with_unit_costate).
+
+    Parameters
+    ----------
+    problem : Problem
+        Paper 000's problem.
+    tol : float, optional
+        heyoka tolerance; default problem.refinement.integration_tolerance.
+    """
     def __init__(self, problem: Problem, tol: float | None = None):
         self.problem = problem = problem.with_unit_costate()
         self.ev = TransferEvaluator(problem, tol=tol or problem.refinement.integration_tolerance)
@@ -55,6 +90,22 @@ class Refiner:
         return self.lo + np.asarray(z, float) * self.span
 
     def nelder_mead(self, chi0, max_iterations: int) -> tuple[np.ndarray, int]:
+        """Nelder-Mead on J_mod (the paper's fminsearch), in bound-normalised coordinates.
+
+        Parameters
+        ----------
+        chi0 : array (8,)
+            The start, in PARAMETER_NAMES order (its costate normalised first).
+        max_iterations : int
+            Iterations at most (function evaluations at most twice that).
+
+        Returns
+        -------
+        chi : array (8,)
+            The last simplex best.
+        nfev : int
+            J_mod evaluations.
+        """
         z0 = self._to_z(normalise_costate(chi0) if self.problem.unit_costate else chi0)
         z0 = np.clip(z0, 0.0, 1.0)
         n = len(z0)
@@ -76,6 +127,17 @@ class Refiner:
         x6_0 and t_f (the costates are constant on it), so S(0) = 0 picks the representative
         with a zero-length initial coast: it states H_f = 0 smoothly and removes the shift
         degeneracy, where the H_f row itself has a kink at S(0) = 0 that stalls Newton steps.
+
+        Parameters
+        ----------
+        chi : array (8,)
+            The parametric vector, in PARAMETER_NAMES order.
+
+        Returns
+        -------
+        array (n_residuals + 1,)
+            The square system's residual (canonical units); J_PENALTY everywhere when the
+            propagation failed.
         """
         e = self.ev.evaluate(chi)
         norm = np.linalg.norm(np.asarray(chi[:6], float)) - 1.0
@@ -97,6 +159,22 @@ class Refiner:
         Alternating helps at this problem's kinks (arc structure changes, zero-length arcs),
         where one method's trust region collapses and the other's step still makes progress.
         t_f is scaled by 1000 s. A point is kept only if it is better and inside the bounds.
+
+        Parameters
+        ----------
+        chi0 : array (8,)
+            The start, in PARAMETER_NAMES order.
+        tol : float
+            Residual norm at which to stop.
+        rounds : int, optional
+            Rounds of (trf, lm) at most; a round that does not cut the norm by 10 % ends it.
+
+        Returns
+        -------
+        chi : array (8,)
+            The best point (unit costate, x6_0 wrapped to [-pi, pi)).
+        nfev : int
+            Residual evaluations.
         """
         chi = normalise_costate(chi0)
         best = float(np.linalg.norm(self.shooting_residuals(chi)))
@@ -123,6 +201,23 @@ class Refiner:
 
     def refine(self, chi0, *, nelder_mead_iterations: int | None = None,
                shooting_tolerance: float | None = None) -> RefineResult:
+        """Nelder-Mead, shooting, then the structured and fixed-time polishes while above the
+        tolerance; each stage's point is kept only if it does not raise J_mod.
+
+        Parameters
+        ----------
+        chi0 : array (8,)
+            The start (e.g. a DE individual), in PARAMETER_NAMES order.
+        nelder_mead_iterations : int, optional
+            Default problem.refinement.nelder_mead_max_iterations (0: no Nelder-Mead).
+        shooting_tolerance : float, optional
+            Default problem.refinement.shooting_tolerance.
+
+        Returns
+        -------
+        RefineResult
+            The best chi, its evaluation and the stages.
+        """
         s = self.problem.refinement
         it = s.nelder_mead_max_iterations if nelder_mead_iterations is None else nelder_mead_iterations
         tol = s.shooting_tolerance if shooting_tolerance is None else shooting_tolerance
@@ -151,9 +246,23 @@ class Refiner:
         return RefineResult(chi, self.ev.evaluate(chi), stages)
 
     def structured_polish(self, chi) -> tuple[np.ndarray | None, int]:
-        """Free-time shooting with this point's switching structure fixed (structured.py):
+        """Free-time shooting with this point's switching structure fixed (fixed_structure.py):
         smooth, so it converges where the event-based system kinks. Kept only if the
-        structure checks out (S of the right sign on every arc)."""
+        structure checks out (S of the right sign on every arc).
+
+        Parameters
+        ----------
+        chi : array (8,)
+            The point, in PARAMETER_NAMES order.
+
+        Returns
+        -------
+        chi : array (8,) or None
+            The polished point, or None (no structure, a violated structure, or outside the
+            bounds).
+        calls : int
+            Residual evaluations.
+        """
         sh = StructuredShooting(self.problem, self.ev.tol)
         u0 = structure_from_chi(sh, chi)
         if u0 is None:
@@ -169,7 +278,19 @@ class Refiner:
         """Smooth fixed-t_f shooting, then a secant walk on H(t_f) = 0 along its family.
 
         The free-time system floors near 1e-8 at its S(0)/S(t_f) kinks; with t_f fixed the
-        7 x 7 system is smooth and reaches ~1e-13 (see continuation.py).
+        7 x 7 system is smooth and reaches ~1e-13 (see families.py).
+
+        Parameters
+        ----------
+        chi : array (8,)
+            The point, in PARAMETER_NAMES order.
+
+        Returns
+        -------
+        chi : array (8,)
+            The lowest-J_mod point found (at t_f, on the H = 0 walk, or 10-300 s later).
+        calls : int
+            Residual evaluations.
         """
         sh = FixedTimeShooting(self.problem, self.ev.tol)
         calls = _count_residual_calls(sh)

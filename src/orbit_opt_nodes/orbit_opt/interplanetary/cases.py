@@ -42,6 +42,14 @@ GTOC3_MAX_MISSION_DAYS = 10 * 365.25
 
 
 def earth_venus() -> InterplanetaryProblem:
+    """Paper 001 section 4.2, Table 2: v_inf0 = 0, four free points, rendezvous with Venus.
+
+    Returns
+    -------
+    InterplanetaryProblem
+        "paper001-earth-venus": 1500 kg, 0.33 N, 3800 s, t0 in [2000, 2110] MJD2000, five
+        legs with Table 2's TOF bounds [d].
+    """
     return InterplanetaryProblem(
         name="paper001-earth-venus",
         nodes=(Node("departure", "earth", 0.0),) + tuple(Node("free_point", None) for _ in range(4))
@@ -56,6 +64,14 @@ def earth_venus() -> InterplanetaryProblem:
 
 
 def earth_apophis_earth() -> InterplanetaryProblem:
+    """Paper 001 section 4.3, Table 3: v_inf0 2.5 km/s, Apophis flyby, Earth rendezvous.
+
+    Returns
+    -------
+    InterplanetaryProblem
+        "paper001-earth-apophis-earth": 1500 kg, 0.3 N, 2500 s, t0 in [4518, 5018] MJD2000,
+        TOFs in [100, 300] and [300, 440] d (module docstring: Table 3's pairs).
+    """
     return InterplanetaryProblem(
         name="paper001-earth-apophis-earth",
         nodes=(Node("departure", "earth", 2.5), Node("flyby", "apophis"),
@@ -70,6 +86,15 @@ def earth_apophis_earth() -> InterplanetaryProblem:
 
 
 def gtoc3() -> InterplanetaryProblem:
+    """Paper 001 section 4.4, Table 4: GTOC3's E-88-E-96-49-E sequence.
+
+    Returns
+    -------
+    InterplanetaryProblem
+        "paper001-gtoc3": 2000 kg, 0.15 N, 3000 s, |v_inf0| = 0.5 km/s, three asteroid
+        rendezvous with stays in [60, 440] d, an Earth gravity assist with r_p >= 6678.137 km,
+        mission <= 10 years.
+    """
     stay = (60.0, 440.0)
     return InterplanetaryProblem(
         name="paper001-gtoc3",
@@ -91,11 +116,34 @@ def gtoc3() -> InterplanetaryProblem:
 
 
 def builtin_p001() -> list:
-    """The paper 001 two-body problems with their chi bounds."""
+    """The paper 001 two-body problems with their chi bounds.
+
+    Returns
+    -------
+    list of InterplanetaryProblem
+        Earth-Mars, Earth-Venus, Earth-Apophis-Earth, GTOC3.
+    """
     return [earth_mars(), earth_venus(), earth_apophis_earth(), gtoc3()]
 
 
 def by_name(name: str) -> InterplanetaryProblem:
+    """A built-in paper 001 two-body problem by name, with or without the "paper001-" prefix.
+
+    Parameters
+    ----------
+    name : str
+        E.g. "paper001-gtoc3" or "gtoc3".
+
+    Returns
+    -------
+    InterplanetaryProblem
+        The problem.
+
+    Raises
+    ------
+    KeyError
+        For an unknown name.
+    """
     for pb in builtin_p001():
         if pb.name == name or pb.name == f"paper001-{name}":
             return pb
@@ -103,6 +151,12 @@ def by_name(name: str) -> InterplanetaryProblem:
 
 
 def catalogue_entries() -> list[dict]:
-    """Paper 001's two-body cases as catalogue dicts (request.two_body_from_dict's input)."""
+    """Paper 001's two-body cases as catalogue dicts (request.two_body_from_dict's input).
+
+    Returns
+    -------
+    list of dict
+        name, definition (InterplanetaryProblem.to_dict()), description and dynamics per case.
+    """
     return [dict(name=d.name, definition=d.to_dict(), description=f"Paper 001: {d.notes}",
                  dynamics=TWO_BODY) for d in builtin_p001()]

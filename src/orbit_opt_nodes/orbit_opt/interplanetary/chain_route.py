@@ -32,7 +32,8 @@ from orbit_opt.interplanetary.chain_shooting import (
     MultiShooter,
 )
 from orbit_opt.interplanetary.guess import mee_to_rv, rv_to_mee
-from orbit_opt.interplanetary.leg_route import RouteOptions, StageRecord, logged_steps
+from orbit_opt.interplanetary.leg_route import (RouteOptions, StageRecord, logged_steps,
+                                               walk_then_bang_bang)
 from orbit_opt.shooting import smoothing
 
 
@@ -397,23 +398,16 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         sh = MultiShooter(problem, opts.smoothing, ftol=opts.ftol)
 
     step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples), sh.m_f, log)
-    if opts.bang_bang:
-        def solve_bang_bang(zs):
-            t = time.perf_counter()
-            bb = MultiShooter(problem, "bang_bang", ftol=opts.ftol)
-            return bb, bb.solve(zs), time.perf_counter() - t
-
-        (bb, r, wall), z, p_done = smoothing.walk_to_bang_bang(
-            step, z, p_done, p_targets, opts.min_step_ratio, solve_bang_bang, on_step,
-            converged=lambda tried: tried[1].converged)
+    z, p_done, bang = walk_then_bang_bang(
+        step, on_step, z, p_done, p_targets, opts,
+        lambda: MultiShooter(problem, "bang_bang", ftol=opts.ftol))
+    if bang is not None:
+        bb, r, wall = bang
         ts, u = _sample(bb, r.z, opts.samples)
         log(StageRecord("bang_bang", None, r.converged, bb.m_f(r), r.residual_norm, wall,
                         r.nfev, ts, u))
         if r.converged or fuel_z0 is not None:
             return _solution(bb, r, stages, p_done, energy_z, energy_mf)
-    else:
-        z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets,
-                                                 opts.min_step_ratio, on_step)
     sh.set_p(p_done if p_done else 1.0)
     r = sh.solve(z)
     return _solution(sh, r, stages, p_done, energy_z, energy_mf, law=opts.smoothing, p=p_done)

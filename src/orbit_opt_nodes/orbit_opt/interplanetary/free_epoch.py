@@ -1,8 +1,8 @@
 """Free-epoch optimisation of a departure -> rendezvous leg (paper 001 sections 3.1, 4.1).
 
 The parametric NLP over chi = (t0 [MJD2000], TOF [days]) maximises m_f, with the fixed-epoch
-TPBVP (route.solve_leg, warm-started along the way) solved inside. Its gradient comes from
-the costates (no extra solves), with J = m0 - m_f in kg, H in kg/s:
+TPBVP (leg_route.solve_leg, warm-started along the way) solved inside. Its gradient comes
+from the costates (no extra solves), with J = m0 - m_f in kg, H in kg/s:
 
     dJ/dt0 = -H(t0) + lambda(t0).[v_dep(t0); a_dep(t0)]
     dJ/dtf =  H(tf) - lambda(tf).[v_arr(tf); a_arr(tf)]
@@ -38,6 +38,25 @@ from orbit_opt.interplanetary.problem import InterplanetaryProblem
 
 @dataclass
 class EpochPoint:
+    """One solved (t0, TOF) with m_f and its gradient.
+
+    Parameters
+    ----------
+    t0_mjd2000 : float
+        Departure epoch [MJD2000, TDB].
+    tof_days : float
+        Time of flight [d].
+    m_f_kg : float
+        Final mass [kg] (NaN if not converged).
+    dmf_dt0_kg_day : float
+        dm_f/dt0 at fixed TOF [kg/d] (NaN if not converged).
+    dmf_dtof_kg_day : float
+        dm_f/dTOF at fixed t0 [kg/d].
+    solution : LegSolution
+        The leg's solution.
+    warm : bool
+        Solved from the previous point's costates.
+    """
     t0_mjd2000: float
     tof_days: float
     m_f_kg: float
@@ -49,7 +68,29 @@ class EpochPoint:
 
 def epoch_gradient(problem: InterplanetaryProblem, t0: float, tof: float,
                    sol: LegSolution) -> tuple[float, float]:
-    """(dm_f/dt0 at fixed TOF, dm_f/dTOF) [kg/day] from the costates of a converged leg."""
+    """(dm_f/dt0 at fixed TOF, dm_f/dTOF) [kg/day] from the costates of a converged leg.
+
+    The formulas of the module docstring, with the bodies' velocity and acceleration from the
+    ephemeris.
+
+    Parameters
+    ----------
+    problem : InterplanetaryProblem
+        The departure -> rendezvous problem.
+    t0 : float
+        Departure epoch [MJD2000].
+    tof : float
+        Time of flight [d].
+    sol : LegSolution
+        The converged leg at (t0, tof): lambda0, lambda_f [kg/km, kg s/km, -], H [kg/s].
+
+    Returns
+    -------
+    dmf_dt0 : float
+        dm_f/dt0 at fixed TOF [kg/d].
+    dmf_dtof : float
+        dm_f/dTOF at fixed t0 [kg/d].
+    """
     dep, arr = problem.nodes[0].body, problem.nodes[-1].body
     _, v0, a0 = body_state(dep, t0)
     _, vf, af = body_state(arr, t0 + tof)
@@ -61,7 +102,16 @@ def epoch_gradient(problem: InterplanetaryProblem, t0: float, tof: float,
 
 class EpochEvaluator:
     """m_f(t0, TOF) with gradients, tracking the family: each solve warm-starts from the
-    last converged one (docs/model-facts.md#continuation-traps: tracking converges where restarts from scratch stall)."""
+    last converged one (docs/model-facts.md#continuation-traps: tracking converges where
+    restarts from scratch stall).
+
+    Parameters
+    ----------
+    problem : InterplanetaryProblem
+        The departure -> rendezvous problem.
+    opts : RouteOptions, optional
+        The leg route's settings.
+    """
 
     def __init__(self, problem: InterplanetaryProblem, opts: RouteOptions = RouteOptions()):
         self.problem = problem
@@ -71,6 +121,23 @@ class EpochEvaluator:
         self.history: list = []
 
     def solve(self, t0: float, tof: float, warm: bool = True) -> EpochPoint:
+        """The leg at (t0, TOF): warm bang-bang from the last converged solution (then with the
+        smoothing resumed at its top p), else the full route from scratch.
+
+        Parameters
+        ----------
+        t0 : float
+            Departure epoch [MJD2000].
+        tof : float
+            Time of flight [d].
+        warm : bool, optional
+            Try the warm start first.
+
+        Returns
+        -------
+        EpochPoint
+            m_f and its gradient (NaN if not converged); also appended to history.
+        """
         self.evaluations += 1
         lp = self.problem.leg_problem(t0, tof)
         sol, used_warm = None, False
@@ -97,6 +164,29 @@ class EpochEvaluator:
 
 @dataclass
 class FreeEpochResult:
+    """The result of optimise.
+
+    Parameters
+    ----------
+    t0_mjd2000 : float
+        The optimal departure epoch [MJD2000].
+    tof_days : float
+        The optimal time of flight [d].
+    m_f_kg : float
+        Its final mass [kg].
+    gradient_kg_day : tuple (float, float)
+        (dm_f/dt0, dm_f/dTOF) there [kg/d].
+    point : EpochPoint
+        The solved point.
+    nit : int
+        SLSQP iterations.
+    evaluations : int
+        The evaluator's solves so far.
+    wall_s : float
+        Wall time [s].
+    message : str
+        SLSQP's message.
+    """
     t0_mjd2000: float
     tof_days: float
     m_f_kg: float
@@ -111,7 +201,29 @@ class FreeEpochResult:
 def optimise(problem: InterplanetaryProblem, t0_guess: float, tof_guess: float,
              opts: RouteOptions = RouteOptions(), evaluator: EpochEvaluator | None = None,
              maxiter: int = 40) -> FreeEpochResult:
-    """SLSQP over (t0, TOF) within the problem's bounds, maximising m_f."""
+    """SLSQP over (t0, TOF) within the problem's bounds, maximising m_f.
+
+    Parameters
+    ----------
+    problem : InterplanetaryProblem
+        The departure -> rendezvous problem.
+    t0_guess : float
+        Start epoch [MJD2000].
+    tof_guess : float
+        Start time of flight [d].
+    opts : RouteOptions, optional
+        The leg route's settings.
+    evaluator : EpochEvaluator, optional
+        One that already tracks a family.
+    maxiter : int, optional
+        SLSQP iterations.
+
+    Returns
+    -------
+    FreeEpochResult
+        The optimum and how SLSQP ended (a failed point costs 1e3, so the line search backs
+        off).
+    """
     ev = evaluator or EpochEvaluator(problem, opts)
     t_start = time.perf_counter()
     cache = {}
@@ -146,6 +258,27 @@ def optimise(problem: InterplanetaryProblem, t0_guess: float, tof_guess: float,
 
 @dataclass
 class RankingReport:
+    """cheap_models' comparison of the energy model with the fuel-optimal m_f on a grid.
+
+    Parameters
+    ----------
+    grid : list of (float, float)
+        (t0 [MJD2000], TOF [d]) per point.
+    energy_m_f_kg : array
+        Energy-optimal m_f per point [kg] (NaN: not converged).
+    fuel_m_f_kg : array
+        Fuel-optimal m_f per point [kg].
+    spearman : float
+        Rank correlation energy vs fuel (NaN with fewer than three points).
+    best_fuel_index : int
+        The point with the highest fuel-optimal m_f.
+    energy_rank_of_best_fuel : int
+        Its rank by the energy model (0 = the energy model also ranks it first).
+    wall_energy_s : float
+        Wall time of the energy solves [s].
+    wall_fuel_s : float
+        Wall time of the fuel solves [s].
+    """
     grid: list                         # (t0, tof)
     energy_m_f_kg: np.ndarray
     fuel_m_f_kg: np.ndarray
@@ -159,7 +292,25 @@ class RankingReport:
 def cheap_models(problem: InterplanetaryProblem, t0_values, tof_values,
                  opts: RouteOptions = RouteOptions()) -> RankingReport:
     """Energy-optimal m_f against the fuel-optimal m_f over a grid of chi (each fuel point
-    warm-started along a TOF column: tracking, as docs/model-facts.md#continuation-traps advises)."""
+    warm-started along a TOF column: tracking, as docs/model-facts.md#continuation-traps
+    advises).
+
+    Parameters
+    ----------
+    problem : InterplanetaryProblem
+        The departure -> rendezvous problem.
+    t0_values : iterable of float
+        Departure epochs [MJD2000].
+    tof_values : iterable of float
+        Times of flight [d], the inner loop.
+    opts : RouteOptions, optional
+        The leg route's settings.
+
+    Returns
+    -------
+    RankingReport
+        Both masses per grid point and the ranking statistics.
+    """
     grid, e_mf, f_mf = [], [], []
     we = wf = 0.0
     for t0 in t0_values:

@@ -28,6 +28,29 @@ from orbit_opt.shooting import smoothing
 
 @dataclass(frozen=True)
 class RouteOptions:
+    """Settings of the two-body leg route (solve_leg) and the chain route (chain_route).
+
+    Parameters
+    ----------
+    smoothing : str, optional
+        The smoothed law of eq. 30: "fuel_exp" or "fuel_atan".
+    k_max : int, optional
+        p = 2^1 .. 2^k_max.
+    min_step_ratio : float, optional
+        Refinement floor on p_next / p_prev.
+    lambda_m0_values : tuple of float, optional
+        lambda_m(t0) values of the fuel starts.
+    scale_factors : tuple of float, optional
+        Factors of k0 of the fuel starts (smoothing.fuel_starts).
+    newton_tries : int, optional
+        Best-ranked fuel starts tried.
+    samples : int, optional
+        Throttle samples per stage (StageRecord).
+    ftol : float, optional
+        The shooters' residual tolerance.
+    bang_bang : bool, optional
+        End with the exact bang-bang solve (eq. 12).
+    """
     smoothing: str = "fuel_exp"            # or "fuel_atan" (eq. 30)
     k_max: int = 10                        # p = 2^1 .. 2^k_max
     min_step_ratio: float = 1.02           # refinement floor on p_next / p_prev
@@ -41,6 +64,29 @@ class RouteOptions:
 
 @dataclass
 class StageRecord:
+    """One stage of a route, for progress and the paper's Fig. 3.
+
+    Parameters
+    ----------
+    stage : str
+        "energy" | "start" | "smooth" | "bang_bang".
+    p : float or None
+        The smoothing parameter (eq. 30; None for energy and bang-bang).
+    converged : bool
+        Whether the stage's solve converged.
+    m_f_kg : float
+        Final mass [kg].
+    residual : float
+        Residual norm (internal units).
+    wall_s : float
+        Wall time [s].
+    nfev : int
+        Residual evaluations.
+    t_s : array or None, optional
+        Sample times from t0 [s].
+    u : array or None, optional
+        Throttle samples (energy: m |a_c| / T_max, may exceed 1).
+    """
     stage: str               # "energy" | "start" | "smooth" | "bang_bang"
     p: float | None
     converged: bool
@@ -54,6 +100,43 @@ class StageRecord:
 
 @dataclass
 class LegSolution:
+    """A leg's solution in physical units (km, km/s, kg, s).
+
+    Parameters
+    ----------
+    converged : bool
+        Whether the final solve converged.
+    law : str
+        Law of the final solution ("bang_bang", "fuel_exp", ...; "none" on failure).
+    p : float or None
+        Its continuation parameter (None for bang-bang/energy).
+    m_f_kg : float
+        Final mass [kg].
+    x0 : array (7,)
+        [r km, v km/s, m kg] at t0.
+    lambda0 : array (7,)
+        [lambda_r kg/km, lambda_v kg s/km, lambda_m] at t0 (J in kg).
+    lambda_f : array (7,)
+        The same at tf.
+    switch_times_s : list of float
+        From t0 [s] (bang-bang).
+    residual_norm : float
+        Final residual norm (internal units).
+    h0_kg_s : float
+        H(t0) in cost units [kg/s] (free-epoch gradients).
+    hf_kg_s : float
+        H(tf) [kg/s].
+    z : array
+        Internal unknowns (warm starts).
+    p_max : float or None
+        Highest smoothing p that converged.
+    energy_z : array or None
+        The energy solution's unknowns.
+    energy_m_f_kg : float or None
+        The energy solution's final mass [kg].
+    stages : list, optional
+        StageRecord per stage.
+    """
     converged: bool
     law: str                          # law of the final solution
     p: float | None                   # its continuation parameter (None for bang-bang/energy)
@@ -79,7 +162,26 @@ def _sample(shooter: Shooter, z, n: int):
 
 
 def energy_solve(problem: LegProblem, z0=None, ftol: float = 1e-10) -> ShootResult:
-    """Energy-optimal leg; from zero costates unless z0 (6) is given."""
+    """Energy-optimal leg; from zero costates unless z0 (6) is given.
+
+    From zero costates with v_inf0 > 0 in a free direction, a first solve takes the body's
+    velocity as the direction (no primer yet), then the transversality direction
+    -lambda_v(t0) (eqs. 25-29).
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg.
+    z0 : array (6,), optional
+        Energy costates to start from (internal units).
+    ftol : float, optional
+        The shooter's residual tolerance.
+
+    Returns
+    -------
+    ShootResult
+        The energy solve (z, converged, residual_norm, nfev).
+    """
     sh = Shooter(problem, "energy", ftol=ftol)
     if z0 is None:
         if problem.vinf0_direction is None and problem.vinf0_km_s > 0:
@@ -93,14 +195,44 @@ def energy_solve(problem: LegProblem, z0=None, ftol: float = 1e-10) -> ShootResu
 
 
 def energy_mass(problem: LegProblem, z) -> float:
-    """m_f of the energy solution: m' = -m |a_c| / c along it (rocket equation)."""
+    """m_f of the energy solution: m' = -m |a_c| / c along it (rocket equation).
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg.
+    z : array (6,)
+        The energy solution's unknowns (internal units).
+
+    Returns
+    -------
+    float
+        m_f [kg].
+    """
     sh = Shooter(problem, "energy_mass")
     pr = sh.propagator.propagate(sh.initial_state(z), sh.tf)
     return float(pr.y[6] * problem.m0_kg)
 
 
 def fuel_starts(problem: LegProblem, z_energy, opts: RouteOptions, p_first: float):
-    """Ranked fuel starts k * z_energy (+ lambda_m0): [(residual norm, z7), ...]."""
+    """Ranked fuel starts k * z_energy (+ lambda_m0): [(residual norm, z7), ...].
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg.
+    z_energy : array (6,)
+        The energy solution's unknowns.
+    opts : RouteOptions
+        lambda_m0_values, scale_factors, smoothing, ftol.
+    p_first : float
+        The first smoothing parameter, where the starts are ranked.
+
+    Returns
+    -------
+    list of (float, array (7,))
+        (residual norm at p_first, start), best first.
+    """
     sh = Shooter(problem, opts.smoothing, p=p_first, ftol=opts.ftol)
     return smoothing.fuel_starts(
         lambda k, lm0: np.concatenate([k * np.asarray(z_energy[:6]), [lm0]]),
@@ -117,7 +249,26 @@ def logged_steps(sh, sample, mass, log):
     """(step, on_step) for smoothing.continue_smoothing on a shooter with set_p(p) and
     solve(z) (a leg's Shooter or a chain's MultiShooter): every converged step is logged as a
     "smooth" StageRecord with its throttle samples (sample(z) -> (t_s, u)) and m_f
-    (mass(result) kg)."""
+    (mass(result) kg).
+
+    Parameters
+    ----------
+    sh : Shooter or MultiShooter
+        The smoothed-law shooter.
+    sample : callable
+        sample(z) -> (t_s [s], u).
+    mass : callable
+        mass(result) -> m_f [kg].
+    log : callable
+        log(StageRecord).
+
+    Returns
+    -------
+    step : callable
+        step(z, p) -> (converged, z_new, info).
+    on_step : callable
+        on_step(p, info).
+    """
     def step(z, p):
         t = time.perf_counter()
         sh.set_p(p)
@@ -132,6 +283,52 @@ def logged_steps(sh, sample, mass, log):
     return step, on_step
 
 
+def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: RouteOptions,
+                        make_bang_bang):
+    """The smoothing walk (shooting.smoothing) from (z, p_done) through p_targets, then, with
+    opts.bang_bang, the exact bang-bang solve from its end by make_bang_bang() (a leg's or a
+    chain's shooter): (z, p_done, (bang-bang shooter, its result, wall s) or None).
+
+    Parameters
+    ----------
+    step, on_step : callable
+        logged_steps' pair.
+    z : array
+        The unknowns at p_done.
+    p_done : float or None
+        The p that z solves (eq. 30; None: a start that solves none).
+    p_targets : list of float
+        Ascending target values of p.
+    opts : RouteOptions
+        min_step_ratio and bang_bang.
+    make_bang_bang : callable
+        make_bang_bang() -> a bang-bang shooter with solve(z).
+
+    Returns
+    -------
+    z : array
+        The smoothed unknowns the walk ended with (bang-bang was solved from them).
+    p_done : float or None
+        Their p.
+    bang : tuple or None
+        (bang-bang shooter, its result, wall time [s]); None without opts.bang_bang.
+    """
+    if not opts.bang_bang:
+        z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets,
+                                                 opts.min_step_ratio, on_step)
+        return z, p_done, None
+
+    def solve_bang_bang(zs):
+        t = time.perf_counter()
+        bb = make_bang_bang()
+        return bb, bb.solve(zs), time.perf_counter() - t
+
+    bang, z, p_done = smoothing.walk_to_bang_bang(
+        step, z, p_done, p_targets, opts.min_step_ratio, solve_bang_bang, on_step,
+        converged=lambda tried: tried[1].converged)
+    return z, p_done, bang
+
+
 def _mass(shooter: Shooter, res: ShootResult) -> float:
     return float(res.propagation.y[6] * shooter.problem.m0_kg) if res.propagation else np.nan
 
@@ -144,7 +341,29 @@ def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z
     skips the energy stage and the start search (warm start along a family); with p_start
     the smoothing continuation resumes there (p_start, 2 p_start, .. 2^k_max) before the
     bang-bang solve, otherwise the bang-bang solve starts from fuel_z0 directly.
-    on_stage(StageRecord) is called after every stage (progress publishing)."""
+    on_stage(StageRecord) is called after every stage (progress publishing).
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg at fixed epochs.
+    opts : RouteOptions, optional
+        The route's settings.
+    energy_z0 : array (6,), optional
+        Energy costates to start from (internal units).
+    fuel_z0 : array (7,), optional
+        A fuel start (internal units).
+    p_start : float, optional
+        With fuel_z0: resume the smoothing continuation at this p.
+    on_stage : callable, optional
+        on_stage(StageRecord) after every stage.
+
+    Returns
+    -------
+    LegSolution
+        The bang-bang solution if it converged (or with fuel_z0), else the smoothed one at
+        the highest p reached; converged False when the energy or start stage failed.
+    """
     stages = []
 
     def log(rec):
@@ -190,24 +409,17 @@ def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z
     # smoothing continuation with step refinement
     step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples)[:2],
                                  lambda r: _mass(sh, r), log)
-    if opts.bang_bang:
-        def solve_bang_bang(zs):
-            t = time.perf_counter()
-            bb = Shooter(problem, "bang_bang", ftol=opts.ftol)
-            return bb, bb.solve(zs), time.perf_counter() - t
-
-        (bb, r, wall), z, p_done = smoothing.walk_to_bang_bang(
-            step, z, p_done, p_targets, opts.min_step_ratio, solve_bang_bang, on_step,
-            converged=lambda tried: tried[1].converged)
+    z, p_done, bang = walk_then_bang_bang(
+        step, on_step, z, p_done, p_targets, opts,
+        lambda: Shooter(problem, "bang_bang", ftol=opts.ftol))
+    if bang is not None:
+        bb, r, wall = bang
         ts, u, _ = _sample(bb, r.z, opts.samples)
         log(StageRecord("bang_bang", None, r.converged, _mass(bb, r), r.residual_norm, wall,
                         r.nfev, ts, u))
         if r.converged or fuel_z0 is not None:
             return _solution(bb, r, stages, p_done, energy_z, energy_mf)
         # bang-bang failed: report the smoothed solution
-    else:
-        z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets,
-                                                 opts.min_step_ratio, on_step)
     final_law, final_p = opts.smoothing, p_done
     sh.set_p(final_p if final_p else 1.0)
     r = sh.solve(z)

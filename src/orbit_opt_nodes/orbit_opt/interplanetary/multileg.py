@@ -44,6 +44,19 @@ from orbit_opt.shooting.tracking import track_line
 # --- chi ----------------------------------------------------------------------------------------
 
 def chi_names(pb: InterplanetaryProblem) -> list:
+    """The names of chi's components, in chi order.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+
+    Returns
+    -------
+    list of str
+        "t0_mjd2000", "tof_<k>_days" per leg, "stay_<j>_days" per interior rendezvous,
+        "rp_<j>_km" per gravity assist (j: the node's index).
+    """
     names = ["t0_mjd2000"] + [f"tof_{k}_days" for k in range(pb.n_legs)]
     names += [f"stay_{j}_days" for j, nd in enumerate(pb.nodes[1:-1], 1) if nd.type == "rendezvous"]
     names += [f"rp_{j}_km" for j, nd in enumerate(pb.nodes[1:-1], 1) if nd.type == "gravity_assist"]
@@ -51,6 +64,19 @@ def chi_names(pb: InterplanetaryProblem) -> list:
 
 
 def chi_bounds(pb: InterplanetaryProblem) -> list:
+    """The problem's bounds of chi, in chi_names order.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+
+    Returns
+    -------
+    list of (float, float)
+        (lo, hi) per component [MJD2000, days, days, km]; a rendezvous without stay bounds
+        gets (0, 0).
+    """
     b = [tuple(pb.t0_bounds_mjd2000)] + [tuple(x) for x in pb.tof_bounds_days]
     b += [tuple(nd.stay_bounds_days or (0.0, 0.0)) for nd in pb.nodes[1:-1] if nd.type == "rendezvous"]
     b += [tuple(nd.rp_bounds_km) for nd in pb.nodes[1:-1] if nd.type == "gravity_assist"]
@@ -58,7 +84,20 @@ def chi_bounds(pb: InterplanetaryProblem) -> list:
 
 
 def mission_days(pb: InterplanetaryProblem, chi) -> float:
-    """Launch to the last node [days]: the sum of the TOFs and stays (linear in chi)."""
+    """Launch to the last node [days]: the sum of the TOFs and stays (linear in chi).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+
+    Returns
+    -------
+    float
+        The mission duration [d].
+    """
     ep = node_epochs(pb, chi)
     return float(ep[-1][0] - ep[0][0])
 
@@ -79,7 +118,21 @@ def _split(pb: InterplanetaryProblem, chi):
 
 
 def node_epochs(pb: InterplanetaryProblem, chi) -> list:
-    """(t_arrival, t_leave) MJD2000 of every node."""
+    """(t_arrival, t_leave) MJD2000 of every node.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+
+    Returns
+    -------
+    list of (float, float)
+        Per node, arrival and departure epoch [MJD2000]; they differ only at a rendezvous
+        with a stay.
+    """
     t0, tofs, stays, _ = _split(pb, chi)
     out, t = [], t0
     for j in range(len(pb.nodes)):
@@ -91,7 +144,22 @@ def node_epochs(pb: InterplanetaryProblem, chi) -> list:
 
 
 def chain_problem(pb: InterplanetaryProblem, chi) -> ChainProblem:
-    """The fixed-chi multiple-shooting problem (node epochs in seconds from MJD2000 0)."""
+    """The fixed-chi multiple-shooting problem (node epochs in seconds from MJD2000 0).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+
+    Returns
+    -------
+    ChainProblem
+        Nodes with body states from the ephemeris [km, km/s] (also after a stay), the
+        departure v_inf, gravity-assist r_p [km] and GM, and the spacecraft; a final
+        "arrival" node becomes a rendezvous.
+    """
     _, _, stays, rps = _split(pb, chi)
     ep = node_epochs(pb, chi)
     nodes = []
@@ -122,7 +190,23 @@ def chain_problem(pb: InterplanetaryProblem, chi) -> ChainProblem:
 def free_point_guesses(pb: InterplanetaryProblem, cp: ChainProblem,
                        revolutions: int | None = None) -> list:
     """Element-interpolation guesses (internal units) at free points, between the bracketing
-    body nodes (guess.py)."""
+    body nodes (guess.py).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    cp : ChainProblem
+        Its fixed-chi problem (chain_problem).
+    revolutions : int, optional
+        Revolutions of the interpolation (None: guess.py's default).
+
+    Returns
+    -------
+    list of dict or None
+        Per node of cp, {"r": position [L], "v": velocity [L/TU]} at a free point, None
+        elsewhere.
+    """
     sc = cp.scaling
     out = [None] * len(cp.nodes)
     body_idx = [j for j, nd in enumerate(cp.nodes) if nd.type != "free_point"]
@@ -145,7 +229,28 @@ def free_point_guesses(pb: InterplanetaryProblem, cp: ChainProblem,
 def solve_at(pb: InterplanetaryProblem, chi, opts: RouteOptions = RouteOptions(),
              energy_init: str | None = None, revolutions: int | None = None, **kw) -> ChainSolution:
     """The full route at fixed chi. energy_init default: target homotopy for departure ->
-    free points -> final chains (multi-revolution safe), leg-wise otherwise."""
+    free points -> final chains (multi-revolution safe), leg-wise otherwise.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+    opts : RouteOptions, optional
+        The route's settings (smoothing law, k_max, starts).
+    energy_init : str, optional
+        "target_homotopy" or "legwise" (free-point guesses from free_point_guesses).
+    revolutions : int, optional
+        Revolutions of the guesses.
+    **kw
+        More keywords of chain_route.solve_chain.
+
+    Returns
+    -------
+    ChainSolution
+        The bang-bang solution if it converged, else the best smoothed one (converged tells).
+    """
     cp = chain_problem(pb, chi)
     if energy_init is None:
         only_fp = all(nd.type == "free_point" for nd in pb.nodes[1:-1]) and pb.n_legs > 1
@@ -159,7 +264,27 @@ def solve_at(pb: InterplanetaryProblem, chi, opts: RouteOptions = RouteOptions()
 def costate_time_gradient(pb: InterplanetaryProblem, chi, sol: ChainSolution,
                           node_dJ_dt: dict | None = None) -> np.ndarray:
     """dm_f/dchi [kg per chi unit] from the costates; NaN for gravity-assist components
-    unless node_dJ_dt gives dJ/dt_j [kg/s] of those nodes' epochs (node_epoch_fd)."""
+    unless node_dJ_dt gives dJ/dt_j [kg/s] of those nodes' epochs (node_epoch_fd).
+
+    The node formulas are those of the module docstring, chained through t_j = t0 + sum_{k<j}
+    (stay_k + TOF_k); r_p components are always NaN (differenced by gradient()).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+    sol : ChainSolution
+        A converged solution at chi (its legs' costates and Hamiltonians, in kg and kg/s).
+    node_dJ_dt : dict, optional
+        Node index -> dJ/dt_j [kg/s] for gravity-assist epochs.
+
+    Returns
+    -------
+    array (n,)
+        dm_f/dchi [kg/day for epochs, TOFs and stays; NaN for r_p and unknown nodes].
+    """
     cp = chain_problem(pb, chi)
     N = cp.n_legs
     ep = node_epochs(pb, chi)
@@ -236,7 +361,31 @@ def direction_check(pb: InterplanetaryProblem, chi, sol: ChainSolution, angle: f
     reach either. (Earth-Apophis-Earth at the paper's chi, measured on an AVX2 host: one
     5 mrad rotation starts at |F| = 6.3e-3, hybr's first step overshoots to |F| = 0.16 where
     leg 0's 0.15 TU thrust arc vanishes, and hybr (60) + LM (30 iterations) end at
-    |F| = 4.5e-6; a restart from that point converges in 44 evaluations.)"""
+    |F| = 4.5e-6; a restart from that point converges in 44 evaluations.)
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+    sol : ChainSolution
+        A converged bang-bang solution at chi.
+    angle : float, optional
+        The rotation [rad] (default 5 mrad).
+    opts : RouteOptions, optional
+        Not used.
+
+    Returns
+    -------
+    list of float
+        Four m_f [kg] (+angle, -angle about each axis); NaN where no solve converged.
+
+    Raises
+    ------
+    ValueError
+        When sol is not a bang-bang solution.
+    """
     if sol.law != "bang_bang":
         raise ValueError("direction_check needs a bang-bang solution")
     cp = chain_problem(pb, chi)
@@ -306,12 +455,42 @@ MAX_SEGMENT_DAYS = 200.0    # segments.py: legs cut into pieces of at most this 
 
 def segment_counts(pb: InterplanetaryProblem, max_segment_days: float | None = MAX_SEGMENT_DAYS):
     """Segments per leg from the TOF upper bounds (fixed for the problem: warm starts keep
-    their layout over chi)."""
+    their layout over chi).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    max_segment_days : float or None, optional
+        Longest segment [days]; None: one segment per leg.
+
+    Returns
+    -------
+    tuple of int
+        Segments per leg (segments.segment_counts).
+    """
     return segments.segment_counts([b[1] for b in pb.tof_bounds_days], max_segment_days)
 
 
 def segmented_chain(pb: InterplanetaryProblem, chi, counts) -> tuple:
-    """(segmented ChainProblem at chi, positions of pb's nodes in it)."""
+    """(segmented ChainProblem at chi, positions of pb's nodes in it).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+    counts : tuple of int
+        Segments per leg (segment_counts).
+
+    Returns
+    -------
+    cp : ChainProblem
+        The chain with long legs cut by free points.
+    index : tuple of int
+        Where each of pb's nodes sits in cp.
+    """
     return segments.segmented(chain_problem(pb, chi), counts)
 
 
@@ -325,7 +504,23 @@ class ChainEvaluator:
     of the way).
     A point the tracking does not reach is reported as not converged (cold_restart=False):
     a restart from scratch there may land on another extremal (GTOC3: 33 kg worse), which
-    the NLP would then follow. max_segment_days None: no cuts (the chain as given)."""
+    the NLP would then follow. max_segment_days None: no cuts (the chain as given).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    opts : RouteOptions, optional
+        The route's settings.
+    revolutions : int, optional
+        Revolutions of the cold route's guesses.
+    path_steps : int, optional
+        Halvings of a tracked step before the point counts as failed.
+    max_segment_days : float or None, optional
+        Longest segment [days] of the segmented chain (default MAX_SEGMENT_DAYS).
+    cold_restart : bool, optional
+        Run the full route where the tracking fails.
+    """
 
     def __init__(self, pb: InterplanetaryProblem, opts: RouteOptions = RouteOptions(),
                  revolutions: int | None = None, path_steps: int = 4,
@@ -352,7 +547,20 @@ class ChainEvaluator:
 
     def lift(self, chi, sol: ChainSolution) -> ChainSolution | None:
         """A bang-bang solution of the chain as given (solve_at) -> the same solution on the
-        segmented chain (propagated cut states, one Newton check); None if that fails."""
+        segmented chain (propagated cut states, one Newton check); None if that fails.
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector of sol, in chi_names order.
+        sol : ChainSolution
+            A converged bang-bang solution of the unsegmented (or already segmented) chain.
+
+        Returns
+        -------
+        ChainSolution or None
+            The solution on the segmented chain (sol itself if already on this layout).
+        """
         if sol.node_index is not None:
             return sol if tuple(np.diff(sol.node_index)) == self.counts else None
         cp = chain_problem(self.pb, chi)
@@ -389,6 +597,22 @@ class ChainEvaluator:
                 and tuple(np.diff(self.last.node_index)) == self.counts)
 
     def solve(self, chi, warm: bool = True) -> ChainSolution:
+        """The exact bang-bang solution at chi: tracked from the last accepted point when warm,
+        else (or after a failed tracking with cold_restart) the full route.
+
+        Parameters
+        ----------
+        chi : array (n,)
+            The parametric vector, in chi_names order.
+        warm : bool, optional
+            Track from the last accepted solution when there is one.
+
+        Returns
+        -------
+        ChainSolution
+            Converged or not (m_f_kg NaN when the tracking lost the family); a converged
+            bang-bang one becomes the new tracking start.
+        """
         self.evaluations += 1
         chi = np.asarray(chi, float)
         sol = None
@@ -415,7 +639,28 @@ class ChainEvaluator:
 def node_epoch_fd(pb: InterplanetaryProblem, chi, sol: ChainSolution, ev: ChainEvaluator,
                   j: int, h_days: float = 0.01) -> float:
     """dJ/dt_j [kg/s] of node j's epoch alone (TOF_{j-1} + h, TOF_j - h: the other nodes
-    stay), central differences of warm re-solves from sol; J = m0 - m_f."""
+    stay), central differences of warm re-solves from sol; J = m0 - m_f.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+    sol : ChainSolution
+        The converged solution at chi (the re-solves start from it).
+    ev : ChainEvaluator
+        The evaluator that re-solves (its tracking start is restored afterwards).
+    j : int
+        The node index (interior).
+    h_days : float, optional
+        The difference step [d].
+
+    Returns
+    -------
+    float
+        dJ/dt_j [kg/s] (one-sided if one side fails, NaN if both do).
+    """
     vals = []
     for sgn in (1.0, -1.0):
         c = np.array(chi, float)
@@ -445,7 +690,32 @@ def gradient(pb: InterplanetaryProblem, chi, sol: ChainSolution, ev: ChainEvalua
              fd: bool = False, h_days: float = 0.01, h_km: float = 10.0,
              needed=None) -> np.ndarray:
     """dm_f/dchi: costates where available, a gravity assist's epoch by node_epoch_fd (2
-    solves each), central differences of chi for the rest (r_p), or all of it with fd."""
+    solves each), central differences of chi for the rest (r_p), or all of it with fd.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector, in chi_names order.
+    sol : ChainSolution
+        The converged solution at chi.
+    ev : ChainEvaluator
+        The evaluator for the re-solves.
+    fd : bool, optional
+        Central differences for every component (a check of the costate formulas).
+    h_days : float, optional
+        Difference step of epochs, TOFs and stays [d].
+    h_km : float, optional
+        Difference step of r_p [km].
+    needed : array (n,) of bool, optional
+        Components wanted (None: all); the others are 0 and cost no re-solve.
+
+    Returns
+    -------
+    array (n,)
+        dm_f/dchi [kg/day for epochs, TOFs and stays, kg/km for r_p].
+    """
     if sol.node_index is None and sol.converged and sol.law == "bang_bang":
         sol = ev.lift(chi, sol) or sol      # once: every re-solve starts from it
     steps, ev.path_steps = ev.path_steps, min(ev.path_steps, FD_PATH_STEPS)
@@ -501,6 +771,29 @@ def _gradient(pb, chi, sol, ev, fd, h_days, h_km, needed=None):
 
 @dataclass
 class ChainOptimum:
+    """The result of optimise.
+
+    Parameters
+    ----------
+    chi : array (n,)
+        The point returned, in chi_names order.
+    m_f_kg : float
+        Its final mass [kg].
+    gradient : array (n,)
+        Its dm_f/dchi [kg per chi unit].
+    solution : ChainSolution
+        Its solution.
+    nit : int
+        SLSQP iterations (-1: stopped early, see message).
+    evaluations : int
+        The evaluator's solves so far.
+    wall_s : float
+        Wall time [s].
+    message : str
+        SLSQP's message, or why the NLP stopped.
+    active_bounds : list of str
+        chi names at a bound.
+    """
     chi: np.ndarray
     m_f_kg: float
     gradient: np.ndarray
@@ -531,7 +824,39 @@ def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(
     failed: SLSQP's line search backs off). max_wall_s: when it runs out the NLP stops with
     the best converged point so far (message says so). free: names of the chi components
     the NLP may move (None: all); the others stay at chi0 (a pass over the part of chi
-    whose re-solves converge, when the rest sits at a switching-structure change)."""
+    whose re-solves converge, when the rest sits at a switching-structure change).
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain (its max_mission_days becomes a linear constraint).
+    chi0 : array (n,)
+        The start, in chi_names order.
+    opts : RouteOptions, optional
+        The route's settings (for a new evaluator).
+    evaluator : ChainEvaluator, optional
+        One that already tracks a family at chi0.
+    maxiter : int, optional
+        SLSQP iterations.
+    fd : bool, optional
+        Gradients by central differences throughout.
+    max_wall_s : float, optional
+        Wall-time budget [s].
+    free : list of str, optional
+        chi names the NLP may move.
+
+    Returns
+    -------
+    ChainOptimum
+        The point and how the NLP ended.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name in free.
+    NoConvergedPoint
+        When the NLP stopped with no converged point at all.
+    """
     ev = evaluator or ChainEvaluator(pb, opts)
     t_start = time.perf_counter()
     bounds = chi_bounds(pb)
@@ -588,7 +913,26 @@ def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(
 
 def solution_record(pb: InterplanetaryProblem, chi, sol: ChainSolution,
                     extra: dict | None = None) -> dict:
-    """The stored-solution format of solution_io (one entry per leg), for a chain."""
+    """The stored-solution format of interplanetary.store (one entry per leg), for a chain.
+
+    Parameters
+    ----------
+    pb : InterplanetaryProblem
+        The chain.
+    chi : array (n,)
+        The parametric vector of sol, in chi_names order.
+    sol : ChainSolution
+        The solution.
+    extra : dict, optional
+        More keys, added last.
+
+    Returns
+    -------
+    dict
+        The record: nodes with epochs [MJD2000], legs with x0 [km, km/s, kg] and lambda0 [kg/km,
+        kg s/km, -], m_f_kg, switch times [MJD2000], chi and its bounds by name, and the
+        problem definition.
+    """
     sc = pb.spacecraft
     cp = chain_problem(pb, chi)
     ep = node_epochs(pb, chi)

@@ -5,10 +5,10 @@ of the parametric optimisation variables chi (departure epoch t0 [MJD2000, TDB],
 flight [days], final mass [kg]). Bodies are DE421 planets or catalogued small bodies
 (ephemeris package); frame ICRF, units km, km/s, kg, s, N.
 
-Single legs (departure -> rendezvous) go through leg_problem() and indirect.shooting;
+Single legs (departure -> rendezvous) go through leg_problem() and leg_shooting / leg_route;
 chains with the node types of Table 1 (free point, flyby, rendezvous with a stay, gravity
-assist) go through multileg.chain_problem() and indirect.multishoot. to_dict()/from_dict()
-give a JSON-able round trip; every validation error names the offending field.
+assist) go through multileg.chain_problem() and chain_shooting / chain_route. to_dict() /
+from_dict() give a JSON-able round trip; every validation error names the offending field.
 """
 from __future__ import annotations
 
@@ -32,6 +32,19 @@ BODY_MU_KM3_S2 = {"mercury": 22032.09, "venus": 324858.59, "earth": 398600.436,
 
 
 def body_known(name: str) -> bool:
+    """Whether `name` is a DE421 body or a catalogued small body.
+
+    Parameters
+    ----------
+    name : str
+        A body name (DE421: case-insensitive, e.g. "mars"; small bodies as in
+        small_bodies.json, e.g. "apophis", "1991 VG").
+
+    Returns
+    -------
+    bool
+        False for a non-string too.
+    """
     return isinstance(name, str) and (name.lower() in de421._BODIES or small_bodies.known(name))
 
 
@@ -51,6 +64,32 @@ def _interval(name, b):
 
 @dataclass(frozen=True)
 class Node:
+    """One node of a chain (paper 001 Table 1), validated on construction.
+
+    Parameters
+    ----------
+    type : str
+        One of NODE_TYPES: "departure", "free_point", "flyby", "rendezvous",
+        "gravity_assist", "arrival".
+    body : str or None
+        The body (body_known); None (or "") for a free point.
+    vinf_km_s : float or None, optional
+        |v_inf| [km/s] of a departure or a final flyby (>= 0); None: free (final flyby).
+    vinf_direction : tuple of 3 float or None, optional
+        Fixed v_inf direction (non-zero, any length); None: free (transversality).
+    stay_bounds_days : tuple (float, float) or None, optional
+        Interior rendezvous: chi bounds of the stay [days], low >= 0.
+    rp_bounds_km : tuple (float, float) or None, optional
+        Gravity assist (required there, only there): chi bounds of the pericentre radius r_p
+        [km], low = r_p,min > 0.
+    mu_body_km3_s2 : float or None, optional
+        Gravity assist: the body's GM [km^3/s^2]; default BODY_MU_KM3_S2.
+
+    Raises
+    ------
+    ProblemError
+        For any invalid field (named "node.<field>").
+    """
     type: str
     body: str | None                       # None for a free point
     vinf_km_s: float | None = 0.0          # departure / final flyby; None: free (final flyby)
@@ -96,11 +135,19 @@ class Node:
 
     @property
     def mu_body(self) -> float | None:
+        """The body's GM [km^3/s^2]: mu_body_km3_s2, else BODY_MU_KM3_S2's (None: unknown)."""
         if self.mu_body_km3_s2 is not None:
             return self.mu_body_km3_s2
         return BODY_MU_KM3_S2.get((self.body or "").lower())
 
     def to_dict(self) -> dict:
+        """The node as plain data (from_dict's input; optional fields only when set).
+
+        Returns
+        -------
+        dict
+            type, body, vinf_km_s and the optional fields that are not None.
+        """
         d = {"type": self.type, "body": self.body, "vinf_km_s": self.vinf_km_s}
         if self.vinf_direction is not None:
             d["vinf_direction"] = [float(x) for x in self.vinf_direction]
@@ -114,6 +161,25 @@ class Node:
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "node") -> "Node":
+        """A Node from plain data, errors prefixed by `where`.
+
+        Parameters
+        ----------
+        d : dict
+            Node fields (to_dict's form; lists become tuples).
+        where : str, optional
+            The node's path in the problem, e.g. "nodes[2]".
+
+        Returns
+        -------
+        Node
+            The validated node.
+
+        Raises
+        ------
+        ProblemError
+            For unknown or invalid fields, named under `where`.
+        """
         known = {"type", "body", "vinf_km_s", "vinf_direction", "stay_bounds_days",
                  "rp_bounds_km", "mu_body_km3_s2"}
         extra = set(d) - known
@@ -133,6 +199,43 @@ class Node:
 
 @dataclass(frozen=True)
 class InterplanetaryProblem:
+    """A paper 001 two-body problem: the node chain, the spacecraft and the chi bounds.
+
+    chi = (t0 [MJD2000], TOF of each leg [days], stay of each interior rendezvous [days], r_p of
+    each gravity assist [km]) (multileg.chi_names).
+
+    Parameters
+    ----------
+    name : str
+        Non-empty.
+    nodes : tuple of Node
+        First a departure, last a rendezvous, arrival or flyby, interior ones of
+        INTERIOR_NODE_TYPES.
+    spacecraft : Spacecraft
+        m0 [kg], T_max [N], Isp [s], g0 [m/s^2].
+    t0_bounds_mjd2000 : tuple (float, float)
+        chi bounds of the departure epoch [MJD2000, TDB].
+    tof_bounds_days : tuple of (float, float)
+        chi bounds of each leg's time of flight [days], one per leg, low > 0.
+    m_f_bounds_kg : tuple (float, float), optional
+        Bounds of the final mass [kg] (the upper may be inf).
+    mu_sun_km3_s2 : float, optional
+        The Sun's GM [km^3/s^2] (default DE421's).
+    ephemeris : str, optional
+        Only "de421".
+    integration_tol : float, optional
+        heyoka tolerance of the legs.
+    notes : str, optional
+        Free text (e.g. the paper's numbers).
+    max_mission_days : float or None, optional
+        Launch to last node [days] (sum of TOFs and stays), a linear constraint of the NLP.
+
+    Raises
+    ------
+    ProblemError
+        For any invalid field, including epochs outside DE421's span or a max_mission_days
+        below the shortest mission the bounds allow.
+    """
     name: str
     nodes: tuple                       # Node, first 'departure'
     spacecraft: Spacecraft
@@ -197,10 +300,31 @@ class InterplanetaryProblem:
 
     @property
     def n_legs(self) -> int:
+        """The number of legs, len(nodes) - 1."""
         return len(self.nodes) - 1
 
     def leg_problem(self, t0_mjd2000: float, tof_days: float, leg: int = 0) -> LegProblem:
-        """The fixed-epoch TPBVP of one departure -> rendezvous leg."""
+        """The fixed-epoch TPBVP of one departure -> rendezvous leg.
+
+        Parameters
+        ----------
+        t0_mjd2000 : float
+            Departure epoch [MJD2000, TDB].
+        tof_days : float
+            Time of flight [d].
+        leg : int, optional
+            Unused: only single-leg problems are supported here.
+
+        Returns
+        -------
+        LegProblem
+            Body states from the ephemeris [km, km/s], TOF [s] and the spacecraft.
+
+        Raises
+        ------
+        NotImplementedError
+            For a problem that is not one departure -> rendezvous leg (chains: multileg).
+        """
         if self.n_legs != 1 or self.nodes[1].type != "rendezvous":
             raise NotImplementedError("only departure -> rendezvous is solved so far")
         dep, arr = self.nodes[0], self.nodes[1]
@@ -213,7 +337,13 @@ class InterplanetaryProblem:
 
     def to_dict(self) -> dict:
         """JSON-able (an infinite m_f bound is written as null; max_mission_days only when
-        set, so older definitions round-trip unchanged)."""
+        set, so older definitions round-trip unchanged).
+
+        Returns
+        -------
+        dict
+            from_dict's input.
+        """
         sc = self.spacecraft
         d = {
             "name": self.name,
@@ -232,6 +362,24 @@ class InterplanetaryProblem:
 
     @classmethod
     def from_dict(cls, d: dict) -> "InterplanetaryProblem":
+        """A validated problem from plain data (to_dict's form; a null m_f bound is inf).
+
+        Parameters
+        ----------
+        d : dict
+            The problem's fields; name, nodes, spacecraft, t0_bounds_mjd2000 and tof_bounds_days
+            are required.
+
+        Returns
+        -------
+        InterplanetaryProblem
+            The validated problem.
+
+        Raises
+        ------
+        ProblemError
+            For unknown, missing or invalid fields.
+        """
         if not isinstance(d, dict):
             raise ProblemError(f"problem must be a dict, got {type(d).__name__}")
         known = {"name", "nodes", "spacecraft", "t0_bounds_mjd2000", "tof_bounds_days",
@@ -260,11 +408,30 @@ class InterplanetaryProblem:
                    m_f_bounds_kg=mfb, **kw)
 
     def with_spacecraft(self, **kw) -> "InterplanetaryProblem":
+        """The same problem with some spacecraft fields replaced.
+
+        Parameters
+        ----------
+        **kw
+            Spacecraft fields (m0_kg, thrust_n, isp_s, g0_m_s2).
+
+        Returns
+        -------
+        InterplanetaryProblem
+            A new, validated problem.
+        """
         return replace(self, spacecraft=replace(self.spacecraft, **kw))
 
 
 def earth_mars() -> InterplanetaryProblem:
-    """Paper 001 section 4.1: v_inf0 0.2 km/s (free direction), rendezvous with Mars."""
+    """Paper 001 section 4.1: v_inf0 0.2 km/s (free direction), rendezvous with Mars.
+
+    Returns
+    -------
+    InterplanetaryProblem
+        "paper001-earth-mars": 1500 kg, 0.33 N, 3800 s, t0 in [4000, 4300] MJD2000, TOF in
+        [200, 500] d.
+    """
     return InterplanetaryProblem(
         name="paper001-earth-mars",
         nodes=(Node("departure", "earth", 0.2), Node("rendezvous", "mars")),

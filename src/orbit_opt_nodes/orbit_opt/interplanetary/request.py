@@ -1,16 +1,14 @@
-"""The transfer problem definition: one plain-data type for the whole pipeline.
-
-Problems are dicts/JSON/YAML on disk and on the wire, validated on load: every error names
-the offending field.
-"""
+"""Paper 001's two-body interplanetary problems (dynamics "two_body_cartesian") as the
+pipeline carries them: the definition (interplanetary.problem's dict), the method and the
+search settings of method=multistep, validated with errors naming the field."""
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from orbit_opt.errors import ProblemError
 from orbit_opt.interplanetary.problem import InterplanetaryProblem
 from orbit_opt.problem import (
+    DefinitionProblem,
     SearchSettings,
     apply_overrides,
     check_search,
@@ -30,44 +28,107 @@ class TwoBodySearchSettings(SearchSettings):
     out the job ends with the best exact bang-bang point so far and says why. The wall time
     is checked before each new NLP point (one point, with its gradient, can take up to about
     a minute on GTOC3), so 400 s keeps a job inside the DE manager's 600 s
-    candidate_refine_timeout_s."""
+    candidate_refine_timeout_s.
+
+    Parameters
+    ----------
+    population, generations, f, cr, seed, candidates
+        As in SearchSettings.
+    nlp_iterations : int, optional
+        SLSQP iterations of a candidate's NLP (0-10000).
+    nlp_max_wall_s : float, optional
+        Wall-time budget of a candidate's NLP [s] (> 0).
+    """
     nlp_iterations: int = 30
     nlp_max_wall_s: float = 400.0
 
 @dataclass
-class TwoBodyProblem:
+class TwoBodyProblem(DefinitionProblem):
     """Paper 001's interplanetary problem as the pipeline carries it: the definition (an
     orbit_opt.interplanetary.InterplanetaryProblem as a dict: nodes with bodies, spacecraft,
-    chi bounds in MJD2000 and days, masses in kg) plus how to solve it."""
-    name: str
-    definition: dict
-    description: str = ""
-    method: str = "auto"
+    chi bounds in MJD2000 and days, masses in kg) plus how to solve it.
+
+    Parameters
+    ----------
+    name : str
+        The problem's name; must equal definition["name"].
+    definition : dict
+        InterplanetaryProblem.to_dict()'s form.
+    description : str, optional
+        Free text.
+    method : str, optional
+        "auto" or "multistep" (both the multistep route).
+    search : TwoBodySearchSettings, optional
+        The DE over chi and each candidate's NLP budget.
+    dynamics : str, optional
+        Always "two_body_cartesian".
+    """
     search: TwoBodySearchSettings = field(default_factory=TwoBodySearchSettings)
     dynamics: str = TWO_BODY
 
     @property
     def interplanetary(self):
+        """The definition as an InterplanetaryProblem (built and validated on each access)."""
         return InterplanetaryProblem.from_dict(self.definition)
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True)
-
     def with_overrides(self, overrides: list[str]) -> "TwoBodyProblem":
+        """Apply "section.key=value" strings (e.g. search.seed=3, definition.tof_bounds_days=...).
+
+        Parameters
+        ----------
+        overrides : list of str
+            "dotted.key=value" items (problem.apply_overrides).
+
+        Returns
+        -------
+        TwoBodyProblem
+            A new validated problem.
+
+        Raises
+        ------
+        ProblemError
+            For an unknown key, an unparsable value, or an invalid result.
+        """
         return two_body_from_dict(apply_overrides(self.to_dict(), overrides))
 
-    def evaluation_budget(self) -> tuple[int, int]:
-        s = self.search
-        return s.population, s.population * (s.generations + 1)
 
 def two_body_from_dict(data: dict) -> TwoBodyProblem:
+    """A validated TwoBodyProblem from its plain-data dict.
+
+    Parameters
+    ----------
+    data : dict
+        name, definition and optionally description, method, search, dynamics.
+
+    Returns
+    -------
+    TwoBodyProblem
+        The problem, checked by validate_two_body.
+
+    Raises
+    ------
+    ProblemError
+        On any unknown, missing or invalid field; the message names it.
+    """
     return envelope_from_dict(TwoBodyProblem, TwoBodySearchSettings, data, validate_two_body)
 
 
 def validate_two_body(p: TwoBodyProblem) -> None:
+    """Raise ProblemError naming the field on any invalid entry of a TwoBodyProblem.
+
+    Checks the dynamics and method, that the definition builds an InterplanetaryProblem of the
+    same name, that every chi box (t0, each TOF) has lower < upper, and the search settings.
+
+    Parameters
+    ----------
+    p : TwoBodyProblem
+        The problem to check.
+
+    Raises
+    ------
+    ProblemError
+        For the first invalid field.
+    """
     if p.dynamics != TWO_BODY:
         raise ProblemError(f"dynamics: expected {TWO_BODY!r}, got {p.dynamics!r}")
     if p.method not in TWO_BODY_METHODS:

@@ -23,6 +23,27 @@ from orbit_opt.solutions import SOLUTIONS_DIR
 
 def solution_record(problem: InterplanetaryProblem, t0_mjd2000: float, tof_days: float,
                     sol: LegSolution, extra: dict | None = None) -> dict:
+    """The stored-solution record of one departure -> rendezvous leg (the module's format).
+
+    Parameters
+    ----------
+    problem : InterplanetaryProblem
+        The single-leg problem.
+    t0_mjd2000 : float
+        Departure epoch [MJD2000, TDB].
+    tof_days : float
+        Time of flight [d].
+    sol : LegSolution
+        The leg's solution at (t0, TOF).
+    extra : dict, optional
+        More keys, added last.
+
+    Returns
+    -------
+    dict
+        The record: nodes (the departure with its v_inf direction), one leg with x0 [km, km/s,
+        kg] and lambda0 [kg/km, kg s/km, -], m_f_kg, switch_times_mjd2000, residual_norm.
+    """
     sc = problem.spacecraft
     t1 = t0_mjd2000 + tof_days
     dep, arr = problem.nodes[0], problem.nodes[-1]
@@ -55,6 +76,20 @@ def solution_record(problem: InterplanetaryProblem, t0_mjd2000: float, tof_days:
 
 
 def save(record: dict, directory: str = SOLUTIONS_DIR) -> str:
+    """Write a record as <directory>/<problem>.json (indented, full precision).
+
+    Parameters
+    ----------
+    record : dict
+        The record (with "problem").
+    directory : str, optional
+        Target folder (created if missing); default SOLUTIONS_DIR.
+
+    Returns
+    -------
+    str
+        The path written.
+    """
     os.makedirs(directory, exist_ok=True)
     path = os.path.join(directory, record["problem"] + ".json")
     with open(path, "w") as fh:
@@ -64,5 +99,19 @@ def save(record: dict, directory: str = SOLUTIONS_DIR) -> str:
 
 
 def load(name: str, directory: str = SOLUTIONS_DIR) -> dict:
+    """A stored record by problem name.
+
+    Parameters
+    ----------
+    name : str
+        The problem's name (the file name stem).
+    directory : str, optional
+        The folder; default SOLUTIONS_DIR.
+
+    Returns
+    -------
+    dict
+        The record.
+    """
     with open(os.path.join(directory, name + ".json")) as fh:
         return json.load(fh)

@@ -24,6 +24,25 @@ _STEP_LIMIT = hy.taylor_outcome.step_limit
 
 @dataclass
 class Propagation:
+    """What LegPropagator.propagate returns (internal units of the caller's leg).
+
+    Parameters
+    ----------
+    status : Status
+        Why it stopped (Status.OK: at tf).
+    y : array (14,)
+        [r, v, m, lambda_r, lambda_v, lambda_m] at the end.
+    switch_times : list of float, optional
+        Throttle switches [internal time units from t = 0] (bang-bang only).
+    initial_throttle : float, optional
+        The bang-bang throttle at t = 0 (0 or 1).
+    t_grid : array (k,) or None, optional
+        The sample times asked for.
+    y_grid : array (k, 14) or None, optional
+        The 14-vector at t_grid (NaN where not reached).
+    u_grid : array (k,) or None, optional
+        Throttle samples on t_grid.
+    """
     status: Status
     y: np.ndarray                 # 14-vector at the end
     switch_times: list = field(default_factory=list)   # internal time units from t = 0
@@ -34,11 +53,38 @@ class Propagation:
 
     @property
     def ok(self) -> bool:
+        """Whether the propagation reached tf with a finite state (status == Status.OK)."""
         return self.status == Status.OK
 
 
 class LegPropagator:
-    """One compiled integrator (copied from the template) for one (gravity, law, tol)."""
+    """One compiled integrator (copied from the template) for one (gravity, law, tol).
+
+    The Cartesian indirect system of dynamics.cartesian (paper 001 eqs. 1-2, 12-14; CR3BP eqs.
+    31-41) in the caller's internal units: length L, time TU, mass unit m0.
+
+    Parameters
+    ----------
+    gravity : str
+        "two_body" (mu / r^2 about the origin) or "cr3bp" (synodic frame).
+    law : str
+        Throttle law: "bang_bang" (eq. 12), "fuel_exp" or "fuel_atan" (eq. 30, with p),
+        "energy" (eqs. 25-29) or "energy_mass" (energy control with the mass equation).
+    tol : float
+        heyoka's integration tolerance.
+    mu : float
+        Gravitational parameter, internal units (two-body: 1; CR3BP: the mass parameter).
+    thrust : float
+        T_max [m0 L/TU^2].
+    c : float
+        Exhaust velocity Isp g0 [L/TU].
+    p : float, optional
+        Smoothing parameter of the fuel laws (eq. 30).
+    max_switches : int, optional
+        Most bang-bang switches (Status.TOO_MANY_SWITCHES beyond).
+    max_steps : int, optional
+        Most Taylor steps (Status.STEP_BUDGET beyond).
+    """
 
     def __init__(self, gravity: str, law: str, tol: float, mu: float, thrust: float,
                  c: float, p: float = 1.0, max_switches: int = 200, max_steps: int = 200000):
@@ -59,11 +105,35 @@ class LegPropagator:
         self._ta.pars[:] = self.pars[:n]
 
     def set_p(self, p: float):
+        """Set the smoothing parameter p of the fuel laws (eq. 30).
+
+        Parameters
+        ----------
+        p : float
+            The new p (>= 1 in the continuation).
+        """
         self.pars[cartesian.PAR_P] = p
         self._sync_pars()
 
     def diagnostics(self, y, throttle: float | None = None):
-        """(H, rho, u) at y; for bang-bang, u is the optimal throttle unless given."""
+        """(H, rho, u) at y; for bang-bang, u is the optimal throttle unless given.
+
+        Parameters
+        ----------
+        y : array (14,)
+            [r, v, m, lambda_r, lambda_v, lambda_m], internal units.
+        throttle : float, optional
+            Bang-bang only: the throttle to evaluate H with; None: 1 where rho < 0, else 0.
+
+        Returns
+        -------
+        H : float
+            The Hamiltonian, internal units.
+        rho : float
+            The switching function rho = 1 - c |lambda_v| / m - lambda_m (eq. 13).
+        u : float
+            The throttle of the law at y.
+        """
         pars = self.pars.copy()
         if self.law == "bang_bang":
             if throttle is None:
@@ -74,7 +144,26 @@ class LegPropagator:
         return float(h), float(rho), float(u)
 
     def propagate(self, y0, tf: float, t_grid=None) -> Propagation:
-        """Integrate y0 from t = 0 to tf (internal units); sample on t_grid if given."""
+        """Integrate y0 from t = 0 to tf (internal units); sample on t_grid if given.
+
+        Bang-bang: the initial throttle is that of rho(y0), every sign change of rho is an event
+        that sets it from the crossing direction. Smooth laws integrate straight through. An
+        invalid y0 or tf gives Status.INVALID_INPUT.
+
+        Parameters
+        ----------
+        y0 : array (14,)
+            Initial [r, v, m, lambda_r, lambda_v, lambda_m], internal units.
+        tf : float
+            Final time [TU], > 0.
+        t_grid : array (k,), optional
+            Sample times in [0, tf] [TU].
+
+        Returns
+        -------
+        Propagation
+            Status, final 14-vector, switch times and the samples.
+        """
         y0 = np.asarray(y0, float)
         if not (np.all(np.isfinite(y0)) and math.isfinite(tf) and tf > 0):
             return Propagation(Status.INVALID_INPUT, y0)

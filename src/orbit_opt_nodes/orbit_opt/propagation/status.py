@@ -6,7 +6,7 @@ import enum
 
 
 class Status(enum.IntEnum):
-    """Per-propagation status codes; the first four apply to paper 000's MEE system only."""
+    """Per-propagation status codes; codes 1-3 apply to paper 000's MEE system only."""
     OK = 0
     LAMBDA7F_NONNEGATIVE = 1   # eq. (19) violated
     MASS_FLOOR = 2             # propellant exhausted (x7 below the floor)

@@ -31,6 +31,24 @@ BatchFn = Callable[[np.ndarray], np.ndarray]   # rows (m, n) -> J_mod (m,)
 
 @dataclass
 class Generation:
+    """One DE generation: the population after selection and its costs.
+
+    Parameters
+    ----------
+    index : int
+        Generation number (0 = initial population).
+    population : array (N, n)
+        The individuals, in the bounds' units.
+    costs : array (N,)
+        Their costs (J_mod for paper 000, -m_f or a failure cost for multistep); non-finite
+        costs are stored as inf.
+    best_index : int
+        Row of the lowest cost.
+    evaluations : int
+        Rows evaluated so far (cumulative).
+    stop_reason : str, optional
+        "" (go on), "tolerance", "max_generations" or "stagnation".
+    """
     index: int              # 0 = initial population
     population: np.ndarray  # (N, n)
     costs: np.ndarray       # (N,)
@@ -40,19 +58,52 @@ class Generation:
 
     @property
     def best(self) -> np.ndarray:
+        """The best individual, array (n,)."""
         return self.population[self.best_index]
 
     @property
     def best_cost(self) -> float:
+        """The lowest cost."""
         return float(self.costs[self.best_index])
 
     @property
     def median_cost(self) -> float:
+        """The population's median cost."""
         return float(np.median(self.costs))
 
 
 class DifferentialEvolution:
-    """DE/best/1/exp over a box; `ask`/`tell` for distributed use, `run`/iteration for local."""
+    """DE/best/1/exp over a box; `ask`/`tell` for distributed use, `run`/iteration for local.
+
+    Parameters
+    ----------
+    lower, upper : array (n,)
+        The box (eq. 26), each lower < upper; trials are clipped to it.
+    population : int, optional
+        N, the population size (>= 4; paper 000 Table 1: 100).
+    f : float, optional
+        Mutation factor F (paper 000: 0.8).
+    cr : float, optional
+        Crossover probability CR (paper 000: 0.7).
+    max_generations : int, optional
+        Stop after this many generations.
+    tolerance : float, optional
+        Stop when the best cost falls below it (J_mod < tolerance).
+    stagnation_window : int, optional
+        Stop after this many generations without improvement of the best.
+    seed : int, optional
+        Seed of the one generator every random number comes from.
+    initial_population : array (N, n), optional
+        Start from these rows (clipped to the box) instead of a uniform sample.
+    self_adaptive : bool, optional
+        jDE: each individual carries its own F and CR (module docstring).
+
+    Raises
+    ------
+    ValueError
+        For bounds of different shapes or with lower >= upper, population < 4, or an initial
+        population of the wrong shape.
+    """
 
     def __init__(self, lower, upper, *, population: int = 100, f: float = 0.8, cr: float = 0.7,
                  max_generations: int = 3000, tolerance: float = 1e-3,
@@ -91,7 +142,17 @@ class DifferentialEvolution:
 
     # ---- ask / tell ---------------------------------------------------------------------------
     def ask(self) -> tuple[np.ndarray, np.ndarray]:
-        """(indices, rows) to evaluate next: the initial population, then each trial population."""
+        """(indices, rows) to evaluate next: the initial population, then each trial population.
+
+        The current best is not in a trial population (it is carried over unmutated).
+
+        Returns
+        -------
+        indices : array (m,) of int
+            The population rows the trials would replace.
+        rows : array (m, n)
+            The rows to evaluate, inside the box.
+        """
         if self.costs is None:
             idx = np.arange(self.N)
             self._pending = (idx, self.population.copy())
@@ -116,6 +177,25 @@ class DifferentialEvolution:
         return self._pending
 
     def tell(self, costs) -> Generation:
+        """The costs of the rows last asked for: selection, then the new generation.
+
+        A trial replaces its target when its cost is <= the target's (ties move).
+
+        Parameters
+        ----------
+        costs : array (m,)
+            One cost per asked row, in ask's order; non-finite costs count as inf.
+
+        Returns
+        -------
+        Generation
+            The population after selection, with its stop reason ("" to go on).
+
+        Raises
+        ------
+        ValueError
+            When the number of costs differs from the rows asked.
+        """
         idx, rows = self._pending
         costs = np.asarray(costs, float)
         if costs.shape != (len(idx),):
@@ -168,7 +248,18 @@ class DifferentialEvolution:
 
     # ---- local driver ---------------------------------------------------------------------------
     def iterate(self, batch: BatchFn) -> Iterator[Generation]:
-        """Yield every generation (0 = initial population) until a stop rule fires."""
+        """Yield every generation (0 = initial population) until a stop rule fires.
+
+        Parameters
+        ----------
+        batch : callable
+            batch(rows (m, n)) -> costs (m,).
+
+        Yields
+        ------
+        Generation
+            Each generation, the last with a non-empty stop_reason.
+        """
         while True:
             _, rows = self.ask()
             gen = self.tell(batch(rows))
@@ -177,6 +268,18 @@ class DifferentialEvolution:
                 return
 
     def run(self, batch: BatchFn) -> Generation:
+        """Run iterate(batch) to its end.
+
+        Parameters
+        ----------
+        batch : callable
+            batch(rows (m, n)) -> costs (m,).
+
+        Returns
+        -------
+        Generation
+            The last generation (its stop_reason says why it stopped).
+        """
         gen = None
         for gen in self.iterate(batch):
             pass

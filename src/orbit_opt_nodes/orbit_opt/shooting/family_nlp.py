@@ -32,7 +32,19 @@ from scipy.optimize import minimize
 @dataclass
 class Evaluation:
     """One point of the family. gradient: d value / d chi (finite; None for a failed point
-    gives a zero SLSQP gradient)."""
+    gives a zero SLSQP gradient).
+
+    Parameters
+    ----------
+    ok : bool
+        Whether the point converged (is on the family).
+    value : float, optional
+        The maximised value there (e.g. m_f, in the caller's units); NaN if not ok.
+    gradient : array (n,) or None, optional
+        d value / d chi, in value units per chi unit.
+    payload : object, optional
+        Whatever the caller wants back (e.g. the solution).
+    """
     ok: bool
     value: float = math.nan
     gradient: np.ndarray | None = None
@@ -41,6 +53,35 @@ class Evaluation:
 
 @dataclass
 class FamilyOptimum:
+    """The result of maximise: the point returned and how the NLP ended.
+
+    Parameters
+    ----------
+    chi : array (n,)
+        The point returned, in chi units.
+    value : float
+        Its value.
+    gradient : array (n,) or None
+        Its d value / d chi.
+    payload : object
+        Its Evaluation.payload.
+    nit : int
+        SLSQP iterations (-1: stopped by the budget).
+    evaluations : int
+        Distinct points evaluated (cache entries).
+    wall_s : float
+        Wall time since t_start [s].
+    message : str
+        SLSQP's message (or the budget's).
+    success : bool
+        SLSQP's success flag (False when stopped by the budget).
+    stopped : str or None
+        None | "budget" | "off_family" (SLSQP ended on a failed point).
+    from_best : bool
+        The returned point is the best seen, not SLSQP's final one.
+    history : list, optional
+        (chi, value, ok) per evaluation, in order (value NaN when not ok).
+    """
     chi: np.ndarray
     value: float
     gradient: np.ndarray | None
@@ -57,7 +98,8 @@ class FamilyOptimum:
 
 class NoConvergedPoint(RuntimeError):
     """The NLP ended without one converged point (not even its start): the candidate fails,
-    the request is not invalid."""
+    the request is not invalid.
+    """
 
 
 class _Budget(Exception):
@@ -77,7 +119,63 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
     [(a, b)] meaning a . chi <= b; best0: (chi, Evaluation) of a converged start that counts
     as the best so far; feasible(chi) -> bool (default: within bounds and the linear
     constraints up to feas_tol); clip_final: evaluate SLSQP's final y clipped to the bounds.
-    Raises NoConvergedPoint when the best point is needed and there is none."""
+    Raises NoConvergedPoint when the best point is needed and there is none.
+
+    Parameters
+    ----------
+    evaluate : callable
+        evaluate(chi) -> Evaluation.
+    chi0 : array (n,)
+        The start, in chi units.
+    bounds : list of (float, float)
+        (lo, hi) per chi component.
+    scale : array (n,)
+        chi = offset + y scale: SLSQP's variable y is chi in these units.
+    offset : array (n,), optional
+        None: chi = y scale.
+    fixed : array (n,) of bool, optional
+        Components held at chi0.
+    trust_radius : float, optional
+        Half-width of a box around the start, in y (None: the bounds only).
+    linear : iterable of (array (n,), float), optional
+        Constraints a . chi <= b.
+    maxiter : int, optional
+        SLSQP iterations.
+    ftol : float, optional
+        SLSQP's ftol on the cost -value.
+    failed_cost : float, optional
+        Cost of a failed point (larger than any -value), so the line search backs off.
+    key_decimals : int, optional
+        Round y to this many decimals for the cache key (None: exact).
+    max_wall_s : float, optional
+        Wall budget [s] from t_start: once spent, the next new point stops the NLP.
+    t_start : float, optional
+        time.perf_counter() at the start of the budget (default: now).
+    best0 : tuple, optional
+        (chi, Evaluation) of a converged start counted as the best so far.
+    feasible : callable, optional
+        feasible(chi) -> bool for the best-point bookkeeping.
+    keep : str, optional
+        "final" (SLSQP's final point whenever it converged) or "if_not_worse" (the best seen
+        when the final point is worse).
+    clip_final : bool, optional
+        Evaluate SLSQP's final y clipped to the bounds.
+    feas_tol : float, optional
+        Tolerance of the default feasibility test, in chi units.
+
+    Returns
+    -------
+    FamilyOptimum
+        The point returned and how the NLP ended.
+
+    Raises
+    ------
+    NoConvergedPoint
+        When the NLP stopped (budget, or SLSQP ended on a failed point) and no converged
+        feasible point was seen.
+    ValueError
+        For an unknown keep.
+    """
     if keep not in ("final", "if_not_worse"):
         raise ValueError(f"keep must be 'final' or 'if_not_worse', got {keep!r}")
     t_start = time.perf_counter() if t_start is None else t_start
@@ -180,7 +278,40 @@ def recentred(run_round: Callable, start, *, scaled: Callable, periodic, radius:
     limit_gain not None, on its iteration limit (maxiter) inside the box having gained
     (gain(r, start) in the value's units) at least limit_gain. It stops when the round moved
     less than 1e-9, gained less than min_gain, or (stop_failed) had at least that fraction of
-    failed evaluations. r.nfev, r.nit and r.history are replaced by the totals of all rounds."""
+    failed evaluations. r.nfev, r.nit and r.history are replaced by the totals of all rounds.
+
+    Parameters
+    ----------
+    run_round : callable
+        run_round(start) -> r, one trust-box maximisation from start.
+    start : object
+        The first round's start (with .chi).
+    scaled : callable
+        scaled(chi) -> chi mapped to [0, 1] by the box.
+    periodic : array (n,) of bool
+        Components without an edge (phases).
+    radius : float
+        The rounds' box half-width, in scaled chi.
+    rounds : int
+        Most rounds.
+    maxiter : int
+        Each round's SLSQP iteration limit.
+    gain : callable
+        gain(r, start) -> the value gained by the round.
+    next_start : callable
+        next_start(r) -> the next round's start.
+    min_gain : float, optional
+        Smallest gain that continues (value units).
+    limit_gain : float or None, optional
+        Gain that continues after a round stopped by maxiter inside its box (None: never).
+    stop_failed : float or None, optional
+        Fraction of failed evaluations that stops (None: off).
+
+    Returns
+    -------
+    object
+        The last round's r, with nfev, nit and history the totals over all rounds.
+    """
     cur = start
     total_nfev, total_nit, hist = 0, 0, []
     r = None

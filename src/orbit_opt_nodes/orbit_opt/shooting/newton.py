@@ -21,13 +21,49 @@ from scipy.optimize import root
 
 
 def ok(info) -> bool:
+    """Whether a residual's info says the propagation succeeded.
+
+    Parameters
+    ----------
+    info : bool or object
+        A bool, or an object with `.ok` (e.g. a propagation.cartesian.Propagation).
+
+    Returns
+    -------
+    bool
+        info itself, or bool(info.ok).
+    """
     return info if isinstance(info, bool) else bool(info.ok)
 
 
 def fd_jacobian(residual, z, F0=None, step: float = 1e-7, floor: float = 1e-3,
                 central: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(J, F(z)): column j by a step h = step max(|z_j|, floor); central differences use
-    h / 10 on both sides (their error is second order)."""
+    h / 10 on both sides (their error is second order).
+
+    Parameters
+    ----------
+    residual : callable
+        residual(z) -> (F, info).
+    z : array (n,)
+        The point, in the residual's own (internal) units.
+    F0 : array (m,), optional
+        F(z) if already known (saves one call); forward differences use it.
+    step : float, optional
+        Relative step (default 1e-7).
+    floor : float, optional
+        Smallest |z_j| the step is scaled by (default 1e-3).
+    central : bool, optional
+        Central differences (for the bang-bang residual, whose kinks make forward errors
+        large).
+
+    Returns
+    -------
+    J : array (m, n)
+        dF/dz by differences.
+    F0 : array (m,)
+        F(z).
+    """
     z = np.asarray(z, float)
     if F0 is None:
         F0 = residual(z)[0]
@@ -53,7 +89,28 @@ def hybrid(residual, z0, jacobian=None, max_nfev: int = 60, xtol: float = 1e-14,
 
     jacobian(z, F0) -> J; default fd_jacobian(residual, z, F0, **fd). F at the point J is
     asked for is reused when it was the last F evaluated (MINPACK asks J at its accepted
-    point, whose F it has just computed)."""
+    point, whose F it has just computed).
+
+    Parameters
+    ----------
+    residual : callable
+        residual(z) -> (F, info); F square (len(F) == len(z)).
+    z0 : array (n,)
+        The start.
+    jacobian : callable, optional
+        jacobian(z, F0 or None) -> J (n, n).
+    max_nfev : int, optional
+        MINPACK's maxfev (F evaluations; default 60).
+    xtol : float, optional
+        MINPACK's relative step tolerance (default 1e-14).
+    **fd
+        Keywords of fd_jacobian (step, floor, central) for the default Jacobian.
+
+    Returns
+    -------
+    array (n,)
+        MINPACK's last iterate, converged or not (the caller checks |F| itself).
+    """
     last = {}
 
     def fun(z):
@@ -79,7 +136,32 @@ def damped(residual, jacobian, z0, max_iter: int = 20, stop: float = 1e-12,
     """Damped Newton from z0: (z, F, info) at the last accepted iterate.
 
     jacobian(z, F) -> J. Each step halves its length up to `backtracks` times until |F|
-    decreases (Armijo factor 1e-4); stops at |F| < stop or when no step decreases |F|."""
+    decreases (Armijo factor 1e-4); stops at |F| < stop or when no step decreases |F|.
+
+    Parameters
+    ----------
+    residual : callable
+        residual(z) -> (F, info).
+    jacobian : callable
+        jacobian(z, F) -> J (square; a singular J falls back to least squares).
+    z0 : array (n,)
+        The start.
+    max_iter : int, optional
+        Newton iterations at most (default 20).
+    stop : float, optional
+        |F| (2-norm) below which the iteration stops, with a successful propagation.
+    backtracks : int, optional
+        Step halvings per iteration before giving up (default 8).
+
+    Returns
+    -------
+    z : array (n,)
+        The last accepted iterate.
+    F : array
+        Its residual.
+    info : bool or object
+        Its propagation info (see ok()).
+    """
     z = np.asarray(z0, float).copy()
     F, info = residual(z)
     nF = float(np.linalg.norm(F))

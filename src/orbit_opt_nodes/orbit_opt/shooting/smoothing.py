@@ -29,7 +29,34 @@ import numpy as np
 def fuel_starts(make_start, residual_norm, lambda_m0_values, scale_factors, c: float,
                 thrust: float) -> list:
     """[(residual norm, z)] best first: z = make_start(k, lambda_m0) for every lambda_m0 and
-    k = k0 f, f in scale_factors. residual_norm(z) is inf for a failed propagation."""
+    k = k0 f, f in scale_factors. residual_norm(z) is inf for a failed propagation.
+
+    k0 = (1 - lambda_m0) / (c T_max) in internal units (m0 = 1): it makes the energy primer
+    |lambda_v| = |a_c| ~ T_max / m meet the fuel switching condition rho = 0 on a thrust arc
+    (module docstring).
+
+    Parameters
+    ----------
+    make_start : callable
+        make_start(k, lambda_m0) -> z, the fuel unknowns (e.g. [k lambda_r, k lambda_v,
+        lambda_m0] from the energy solution).
+    residual_norm : callable
+        residual_norm(z) -> float, the fuel residual at the first smoothing parameter (inf if
+        the propagation failed).
+    lambda_m0_values : iterable of float
+        Values of lambda_m(t0) to try.
+    scale_factors : iterable of float
+        Factors f of k0.
+    c : float
+        Exhaust velocity, internal units (L/TU).
+    thrust : float
+        T_max, internal units (m0 L/TU^2).
+
+    Returns
+    -------
+    list of (float, array)
+        (residual norm, z) for every combination, sorted by the norm.
+    """
     out = []
     for lm0 in lambda_m0_values:
         k0 = (1.0 - lm0) / (c * thrust)
@@ -42,7 +69,22 @@ def fuel_starts(make_start, residual_norm, lambda_m0_values, scale_factors, c: f
 
 def first_converged(starts, solve, tries: int):
     """The first converged solve(z) over the best `tries` ranked starts, else None.
-    solve(z) -> a result with `.converged`."""
+    solve(z) -> a result with `.converged`.
+
+    Parameters
+    ----------
+    starts : list of (float, array)
+        Ranked starts, best first (fuel_starts' output).
+    solve : callable
+        solve(z) -> a result with `.converged`.
+    tries : int
+        How many of the best starts to try.
+
+    Returns
+    -------
+    object or None
+        The first converged result, or None when none of the tries converges.
+    """
     for _, z in starts[:tries]:
         r = solve(z)
         if r.converged:
@@ -51,7 +93,20 @@ def first_converged(starts, solve, tries: int):
 
 
 def doubling(p0: float, p_max: float) -> list:
-    """p0 2, p0 4, ... capped at p_max (empty when p0 >= p_max)."""
+    """p0 2, p0 4, ... capped at p_max (empty when p0 >= p_max).
+
+    Parameters
+    ----------
+    p0 : float
+        The smoothing parameter already solved (eq. 30's p).
+    p_max : float
+        The last target; the schedule ends exactly on it.
+
+    Returns
+    -------
+    list of float
+        The ascending targets after p0.
+    """
     out, p = [], p0
     while p < p_max:
         p = min(2.0 * p, p_max)
@@ -73,7 +128,34 @@ def continue_smoothing(step, z, p_done, schedule, min_step_ratio: float, on_step
     step), multiplies it by g after each converged step and halves it after each failed one,
     trying min(target, p_done e^h) (targets stay waypoints, and h carries over to the next
     one), so where the family needs short steps the walk does not pay a failed try for
-    every converged one (a failed Newton costs several converged ones)."""
+    every converged one (a failed Newton costs several converged ones).
+
+    Parameters
+    ----------
+    step : callable
+        step(z, p) -> (converged, z_new, info): one solve of the smoothed problem at p.
+    z : array
+        The unknowns at p_done.
+    p_done : float or None
+        The p that z solves (eq. 30's continuation parameter).
+    schedule : list of float
+        Ascending target values of p (e.g. doubling(p0, p_max)).
+    min_step_ratio : float
+        Smallest ratio p_try / p_done a failed step is refined down to (> 1).
+    on_step : callable, optional
+        on_step(p, info) after each converged step.
+    done : callable, optional
+        done(z, p) -> bool at each reached target; True ends the walk.
+    regrow : float or None, optional
+        The step-growth factor g described above; None: retry the target after a refinement.
+
+    Returns
+    -------
+    z : array
+        The unknowns at the highest p that converged.
+    p_done : float or None
+        That p (None if not even the first step converged from a start).
+    """
     h = None
     for p_target in schedule:
         p_try = p_target if h is None else min(p_target, p_done * math.exp(h))
@@ -114,7 +196,30 @@ def walk_to_bang_bang(step, z, p_done, schedule, min_step_ratio: float, solve_ba
     regrow); at every target p >= bang_bang_from, done tries solve_bang_bang(z) (a result r
     with converged(r)), and the first that converges ends the walk (on_failed_try(p, r) after
     each that does not). The walk's end is solved unless its p was tried already. With
-    bang_bang_from = inf (the default) bang-bang is solved once, from the walk's end."""
+    bang_bang_from = inf (the default) bang-bang is solved once, from the walk's end.
+
+    Parameters
+    ----------
+    step, z, p_done, schedule, min_step_ratio, on_step, regrow
+        As in continue_smoothing.
+    solve_bang_bang : callable
+        solve_bang_bang(z) -> r, the exact bang-bang solve (eq. 12) from smoothed unknowns.
+    bang_bang_from : float, optional
+        Lowest target p at which bang-bang is tried during the walk (default inf: never).
+    on_failed_try : callable, optional
+        on_failed_try(p, r) after each bang-bang try that does not converge.
+    converged : callable, optional
+        converged(r) -> bool (default r.converged).
+
+    Returns
+    -------
+    r : object
+        The bang-bang result (converged or not).
+    z : array
+        The smoothed unknowns it was solved from.
+    p : float or None
+        Their smoothing parameter.
+    """
     tried = {}
 
     def done(zp, p):
@@ -133,7 +238,26 @@ def jumped(history, log_p: float, value: float, factor: float, floor: float = 1e
     """Whether a converged step to (log_p, value) changes `value` (e.g. m_f) per unit ln p
     by more than factor x the previous step's rate + floor: Newton has left the family for
     another extremal. history: [(ln p, value)] of the accepted steps, oldest first; with fewer
-    than two there is no rate to compare, so never a jump."""
+    than two there is no rate to compare, so never a jump.
+
+    Parameters
+    ----------
+    history : list of (float, float)
+        (ln p, value) of the accepted steps, oldest first.
+    log_p : float
+        ln p of the new step.
+    value : float
+        Its value (e.g. m_f in m0 units).
+    factor : float
+        Largest allowed ratio of the new rate to the previous one.
+    floor : float, optional
+        Absolute rate always allowed (value units per unit ln p; default 1e-7).
+
+    Returns
+    -------
+    bool
+        True: refuse the step.
+    """
     if len(history) < 2:
         return False
     (l0, v0), (l1, v1) = history[-2], history[-1]
@@ -141,4 +265,18 @@ def jumped(history, log_p: float, value: float, factor: float, floor: float = 1e
 
 
 def ranked_norm(F, ok: bool) -> float:
+    """|F| for ranking starts: the 2-norm, or inf for a failed propagation.
+
+    Parameters
+    ----------
+    F : array
+        A residual vector.
+    ok : bool
+        Whether its propagation succeeded.
+
+    Returns
+    -------
+    float
+        ||F||_2, or inf.
+    """
     return float(np.linalg.norm(F)) if ok else np.inf

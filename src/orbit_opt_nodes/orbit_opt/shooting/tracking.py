@@ -25,7 +25,25 @@ MODES = ("whole", "remaining")
 
 @dataclass
 class Track:
-    """The end of a walk: `state` is the last accepted state, at `chi` (chi_to if reached)."""
+    """The end of a walk: `state` is the last accepted state, at `chi` (chi_to if reached).
+
+    Parameters
+    ----------
+    state : object
+        The last accepted state (whatever the caller's solve returns).
+    chi : array (n,)
+        Where it is, in the caller's chi units.
+    reached : bool
+        Whether the walk got to chi_to.
+    stop : str
+        "reached" | "step" (halved below 2^-halvings) | "deadline" | "tries".
+    tries : int
+        Solves attempted.
+    failures : int
+        Of which not converged.
+    min_step : float
+        The smallest step tried (a fraction, see the module docstring).
+    """
     state: Any
     chi: np.ndarray
     reached: bool
@@ -44,7 +62,42 @@ def track_line(chi_from, state, chi_to, solve: Callable, *, halvings: int,
     solve(c, guess) -> the converged state at c, or None. guess is predictor(state, chi_of_state,
     c) when a predictor is given, else the last accepted state itself. deadline: a clock()
     value after which no further solve starts (stop "deadline"); max_tries: at most that many
-    solves (stop "tries"). The steps are powers of two: 1, 1/2, ..., 2^-halvings."""
+    solves (stop "tries"). The steps are powers of two: 1, 1/2, ..., 2^-halvings.
+
+    Parameters
+    ----------
+    chi_from : array (n,)
+        Where `state` is converged.
+    state : object
+        The converged state at chi_from.
+    chi_to : array (n,)
+        The target.
+    solve : callable
+        solve(c, guess) -> state at c, or None (not converged).
+    halvings : int
+        Failures halve the step; a step below 2^-halvings ends the walk (>= 0).
+    step_of : str, optional
+        "whole" (a fraction of chi_to - chi_from) or "remaining" (of chi_to - the last
+        accepted point); see the module docstring.
+    predictor : callable, optional
+        predictor(state, chi_of_state, c) -> guess at c.
+    deadline : float, optional
+        A clock() value [s for the default clock] after which no solve starts.
+    max_tries : int, optional
+        Most solves attempted.
+    clock : callable, optional
+        The clock deadline is compared with (default time.perf_counter).
+
+    Returns
+    -------
+    Track
+        The last accepted state and why the walk stopped.
+
+    Raises
+    ------
+    ValueError
+        For an unknown step_of or halvings < 0.
+    """
     if step_of not in MODES:
         raise ValueError(f"step_of must be one of {MODES}, got {step_of!r}")
     if halvings < 0:

@@ -35,7 +35,18 @@ from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 MAX_MULTISTART_REVOLUTIONS = 60
 
 def revolutions_in_window(problem: Problem) -> float:
-    """Revolutions of the initial orbit in the multistart's longest t_f."""
+    """Revolutions of the initial orbit in the multistart's longest t_f.
+
+    Parameters
+    ----------
+    problem : Problem
+        Paper 000's problem.
+
+    Returns
+    -------
+    float
+        Longest multistart t_f [s] / the initial orbit's period [s].
+    """
     a = problem.initial_orbit.a_km
     period_s = 2.0 * math.pi * math.sqrt(a ** 3 / problem.mu_km3_s2)
     return mintime.min_time_window_s(problem)[1] / period_s
@@ -48,12 +59,38 @@ class _Point:
         self.tf_s, self.x6_0, self.x7f = d["tf_s"], d["x6_0_rad"], d["x7f"]
 
 class ContinuationStrategy:
+    """method=continuation: min-time multistart, min-fuel family per start, free-time solve.
+
+    Parameters
+    ----------
+    problem : Problem
+        Paper 000's problem (its continuation settings).
+    """
     name = "continuation"
 
     def __init__(self, problem: Problem):
         self.problem = problem
 
     def run(self, pipe: Pipeline) -> Outcome:
+        """The module's three steps on the pipeline (rows mintime_residual and mintime_solve, jobs
+        min_fuel_family); the best family result is re-evaluated here.
+
+        Parameters
+        ----------
+        pipe : Pipeline
+            The pipeline.
+
+        Returns
+        -------
+        Outcome
+            "converged" with a verified free-time extremal, else "not_converged" with the best
+            family point inside the window (or none) and the reason in note.
+
+        Raises
+        ------
+        Cancelled
+            When the pipeline's cancel flag is set.
+        """
         p, c = self.problem, self.problem.continuation
         revs = revolutions_in_window(p)
         if revs > MAX_MULTISTART_REVOLUTIONS:

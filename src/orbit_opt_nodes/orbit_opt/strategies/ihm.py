@@ -2,7 +2,8 @@
 
 DE/best/1/exp over chi with J_mod evaluated on the evaluators (row kind j_mod), polishing of
 distinct candidates as jobs on the evaluators (job kind polish), an archive of verified
-extremals, and the refiner node's final polish of the best (orbit_opt.equinoctial.campaign.Campaign).
+extremals, and the refiner node's final polish of the best
+(orbit_opt.equinoctial.campaign.Campaign).
 """
 from __future__ import annotations
 
@@ -17,12 +18,39 @@ from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 
 
 class IHMStrategy:
+    """method=ihm: paper 000's DE/best/1/exp with polishing jobs and a final polish.
+
+    Parameters
+    ----------
+    problem : Problem
+        Paper 000's problem (its de and refinement settings).
+    """
     name = "ihm"
 
     def __init__(self, problem: Problem):
         self.problem = problem
 
     def run(self, pipe: Pipeline) -> Outcome:
+        """Run the campaign on the pipeline: J_mod rows, polish jobs (each re-evaluated here), then
+        the refiner's final polish of the best when its J_mod is below
+        refinement.max_candidate_j_mod.
+
+        Parameters
+        ----------
+        pipe : Pipeline
+            The pipeline (row kind j_mod, job kind polish).
+
+        Returns
+        -------
+        Outcome
+            "converged" when an extremal (J_mod <= refinement.accept_j_mod) was archived, else
+            the best point with a note.
+
+        Raises
+        ------
+        Cancelled
+            When the pipeline's cancel flag is set.
+        """
         p = self.problem
         gen_no = {"g": 0}
 

@@ -31,12 +31,33 @@ from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 FAILED_COST = 1.0   # any converged row costs -m_f < 0
 
 WARM_CHUNK = 8      # rows per evaluate call when rows carry warm starts (the audit re-checks
+                    # up to 3 rows of each call: bigger chunks cost less of it)
 
 def restart_seed(seed: int, k: int) -> int:
-    """The DE seed of restart k (k = 0: the problem's own)."""
+    """The DE seed of restart k (k = 0: the problem's own).
+
+    Parameters
+    ----------
+    seed : int
+        search.seed.
+    k : int
+        The restart.
+
+    Returns
+    -------
+    int
+        (seed + 1 000 003 k) mod 2^32.
+    """
     return int((seed + 1_000_003 * k) % 2**32)
 
 class MultiStepStrategy:
+    """method=multistep: paper 001's multi-step strategy for a dynamics in ROUTES.
+
+    Parameters
+    ----------
+    problem : TwoBodyProblem | CR3BPProblem
+        The problem (its search settings drive the DE and the candidates).
+    """
     name = "multistep"
 
     def __init__(self, problem):
@@ -44,13 +65,41 @@ class MultiStepStrategy:
 
     @property
     def route(self) -> Route:
+        """The dynamics' Route (registry.ROUTES)."""
         return ROUTES[self.problem.dynamics]
 
     def bounds(self):
+        """The chi box of the DE.
+
+        Returns
+        -------
+        lower, upper : array (n,)
+            Bounds in the route's chi_names order (its units, e.g. MJD2000 and days, or TU and
+            rad).
+        """
         lo, hi = self.route.bounds(self.problem)
         return np.asarray(lo, float), np.asarray(hi, float)
 
     def run(self, pipe: Pipeline) -> Outcome:
+        """The module's three steps on the pipeline, with DE restarts while no candidate's route
+        converges (when the route allows restarts).
+
+        Parameters
+        ----------
+        pipe : Pipeline
+            The pipeline (the route's row and job kinds).
+
+        Returns
+        -------
+        Outcome
+            "converged" with the best checked bang-bang optimum (chi and its record, the highest
+            m_f_kg), else "not_converged" with the reasons in note.
+
+        Raises
+        ------
+        Cancelled
+            When the pipeline's cancel flag is set.
+        """
         s = self.problem.search
         rt = self.route
         lo, hi = self.bounds()
@@ -93,7 +142,8 @@ class MultiStepStrategy:
 
         # restarts: a DE from a new seed while no candidate's route converged; the rows
         # solved so far stay as warm starts. Circular -> L1 halo: the first DE of seeds 3,
-        # 4, 6, 7 of 1-8 had no flyable row (docs/research-log/cr3bp-halo.md#restarts-2026-12-15-second-session);
+        # 4, 6, 7 of 1-8 had no flyable row
+        # (docs/research-log/cr3bp-halo.md#restarts-2026-12-15-second-session);
         # the route's fuel start along TOF flies some such candidates, so they are tried
         # before a restart ("Fuel start along TOF")
         restarts = s.restarts if rt.restarts else 0

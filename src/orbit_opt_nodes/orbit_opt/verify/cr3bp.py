@@ -3,7 +3,7 @@
 Hand-written CR3BP state and costate equations (eqs. 1, 31-34, 39-41; the units of store.py:
 costates scaled so J = m0 - m_f is in kg) integrated by scipy's DOP853 with the switching
 function as events. It shares nothing with the heyoka propagation that produced the record
-(like interplanetary/check.py for the two-body case), so an evaluator's record is accepted
+(like verify/interplanetary.py for the two-body case), so an evaluator's record is accepted
 only if this propagation reaches the same halo point with the same mass and switches.
 """
 from __future__ import annotations
@@ -32,6 +32,22 @@ def _units(rec):
 
 
 def gravity(r, mu):
+    """The CR3BP's position-dependent acceleration g1(r) (eq. 31) and its Jacobian G1 (eq. 39).
+
+    Parameters
+    ----------
+    r : array (3,)
+        Synodic position [L].
+    mu : float
+        The mass parameter.
+
+    Returns
+    -------
+    g : array (3,)
+        g1(r) [L/TU^2] (the Coriolis term g2 is added by the caller).
+    G : array (3, 3)
+        dg1/dr.
+    """
     x, y, z = r
     d1 = np.array([x + mu, y, z])
     d2 = np.array([x - 1.0 + mu, y, z])
@@ -61,7 +77,28 @@ def _rhs(t, y, mu, T, c, u):
 def propagate(rec, max_step_tu: float = 5e-3, t_grid=None, leg_index: int = 0):
     """(y(t1) (14), switch times [TU], samples (len(t_grid), 14) or None) of one of the
     record's legs, bang-bang with the throttle from the sign of rho, switches as DOP853
-    events."""
+    events.
+
+    Parameters
+    ----------
+    rec : dict
+        A CR3BP record (cr3bp.store format).
+    max_step_tu : float, optional
+        DOP853's largest step [TU].
+    t_grid : array, optional
+        Sample times [TU].
+    leg_index : int, optional
+        Which of rec["legs"].
+
+    Returns
+    -------
+    y : array (14,)
+        [r, v, m kg, lambda] at the leg's t1.
+    switches : list of float
+        Switch times [TU].
+    samples : list or None
+        (t, state, throttle) at t_grid.
+    """
     mu = rec["mu"]
     T, c = _units(rec)
     leg = rec["legs"][leg_index]
@@ -107,7 +144,24 @@ def propagate(rec, max_step_tu: float = 5e-3, t_grid=None, leg_index: int = 0):
 def propagate_legs(rec, max_step_tu: float = 5e-3):
     """(y at the end of the last leg, switch times, worst node gap) over all legs (one per
     shooting segment), each from its own x0, lambda0; the gap between a leg's end and the
-    next leg's start is relative (state 1, costates max(1, |lambda|))."""
+    next leg's start is relative (state 1, costates max(1, |lambda|)).
+
+    Parameters
+    ----------
+    rec : dict
+        A CR3BP record.
+    max_step_tu : float, optional
+        DOP853's largest step [TU].
+
+    Returns
+    -------
+    y : array (14,)
+        The state at the last leg's end.
+    switches : list of float
+        All switch times [TU].
+    gap : float
+        The worst relative gap between consecutive legs (1 where their epochs differ).
+    """
     y, sws, gap = None, [], 0.0
     legs = rec["legs"]
     for k in range(len(legs)):
@@ -125,7 +179,22 @@ def propagate_legs(rec, max_step_tu: float = 5e-3):
 def spiral_path(rec, t_eval=None, rtol: float = 1e-13, atol: float = 1e-14):
     """solve_ivp's solution of the record's spiral: maximum thrust along the synodic
     velocity (eq. 42) from spiral.state0 with spiral.m0_kg over spiral.duration, states
-    [r, v, m kg] (at t_eval if given)."""
+    [r, v, m kg] (at t_eval if given).
+
+    Parameters
+    ----------
+    rec : dict
+        A CR3BP record with a "spiral" entry.
+    t_eval : array, optional
+        Output times [TU].
+    rtol, atol : float, optional
+        DOP853's tolerances.
+
+    Returns
+    -------
+    OdeResult
+        scipy's solution (y: 7 rows).
+    """
     mu = rec["mu"]
     T, c = _units(rec)
     sp = rec["spiral"]
@@ -141,7 +210,18 @@ def spiral_path(rec, t_eval=None, rtol: float = 1e-13, atol: float = 1e-14):
 
 
 def spiral_end(rec):
-    """[r, v, m kg] at the end of the record's spiral (spiral_path)."""
+    """[r, v, m kg] at the end of the record's spiral (spiral_path).
+
+    Parameters
+    ----------
+    rec : dict
+        A CR3BP record with a "spiral" entry.
+
+    Returns
+    -------
+    array (7,)
+        [r, v] (synodic, nondimensional), m [kg].
+    """
     return spiral_path(rec).y[:, -1]
 
 
@@ -156,7 +236,20 @@ def _ballistic(s0, tau, mu):
 
 def halo_point(rec, side: str):
     """The record's departure/arrival halo point, propagated ballistically from its
-    halo_state0 over tau_h (mod the period)."""
+    halo_state0 over tau_h (mod the period).
+
+    Parameters
+    ----------
+    rec : dict
+        A CR3BP record.
+    side : str
+        "departure" or "arrival".
+
+    Returns
+    -------
+    array (6,)
+        The halo point (synodic, nondimensional).
+    """
     h = rec[side]
     return _ballistic(h["halo_state0"], float(h["tau_h"]) % float(h["halo_period"]), rec["mu"])
 
@@ -234,7 +327,25 @@ def _gto_perigee(rec) -> list[str]:
 
 
 def check_record(rec: dict) -> list[str]:
-    """Reasons the record does not re-propagate ([] = it does)."""
+    """Reasons the record does not re-propagate ([] = it does).
+
+    Checks the departure (a halo point, a circular orbit of radius r0_km with its optional
+    kick, or a GTO perigee and the re-propagated spiral), that the shooting segments join up
+    (NODE_TOL), the arrival on the halo point (POS_TOL_LU, VEL_TOL_VU), lambda_m(tf) = 0
+    (LAMBDA_M_TOL), m_f (MASS_TOL_KG) and the switch count and times (SWITCH_TOL_TU).
+
+    Parameters
+    ----------
+    rec : dict
+        A CR3BP solution record (cr3bp.store format: CR3BP units, masses in kg, costates
+        scaled so that J = m0 - m_f is in kg).
+
+    Returns
+    -------
+    list of str
+        One plain-words reason per failed check; a missing or malformed key is a reason too
+        ("record incomplete (...)"), never an exception.
+    """
     why = []
     try:
         if rec.get("dynamics") != "cr3bp":

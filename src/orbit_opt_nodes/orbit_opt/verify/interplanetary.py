@@ -4,8 +4,9 @@ The record's legs are re-propagated by scipy's DOP853 on hand-written state and 
 equations (eqs. 1, 2, 12-14 in km, km/s, kg, s; not the heyoka system), with the bang-bang
 throttle switched on the record's own switching function. The record passes when every leg
 ends on its node's body (position; velocity too at a rendezvous), the state is continuous
-across free points and the mass across every node, the final mass is the reported m_f and the switches are where it says. The
-DE manager runs this on an evaluator's route answer before it can become a result.
+across free points and the mass across every node, the final mass is the reported m_f and
+the switches are where it says. The DE manager runs this on an evaluator's route answer
+before it can become a result.
 """
 from __future__ import annotations
 
@@ -57,7 +58,23 @@ def _leg(f, rho, y, tf_s):
 
 
 def check_record(rec: dict) -> list[str]:
-    """What does not hold in a two-body bang-bang record (empty: it re-propagates)."""
+    """What does not hold in a two-body bang-bang record (empty: it re-propagates).
+
+    Tolerances: POS_KM (50 km) on positions, VEL_KM_S (1e-5 km/s) on velocities, MASS_KG
+    (1e-3 kg) on masses, 60 s on each reported switch time.
+
+    Parameters
+    ----------
+    rec : dict
+        A two-body solution record (interplanetary.store / multileg.solution_record format:
+        km, km/s, kg, MJD2000 epochs, costates of J in kg).
+
+    Returns
+    -------
+    list of str
+        One plain-words reason per failed check; an unreadable record gives one reason
+        ("record unreadable: ..."), never an exception.
+    """
     try:
         sc, legs, nodes = rec["spacecraft"], rec["legs"], rec["nodes"]
         f, rho = _rhs(float(rec["mu_sun_km3_s2"]), sc["thrust_n"] / 1000.0,
