@@ -22,7 +22,7 @@ import numpy as np
 from orbit_opt.cr3bp import store
 from orbit_opt.cr3bp.act import act_to_costates
 from orbit_opt.verify.cr3bp import check_record
-from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import LegSolver, CR3BPRouteOptions
 from orbit_opt.cr3bp.problem import CircularToHaloProblem
 
 
@@ -42,7 +42,7 @@ def main():
     else:
         base = [sol["chi"][k] for k in ("tof", "Omega", "i", "theta", "tau_h")]
     leg = LegSolver(pb.spacecraft, pb.constants)
-    ro = RouteOptions(energy_starts=a.energy_starts)
+    ro = CR3BPRouteOptions(energy_starts=a.energy_starts)
     m0 = pb.spacecraft.m0_kg
     for k in a.kicks:
         chi = np.r_[base, [float(v) for v in k.split(",")]]

@@ -4,7 +4,7 @@ For each candidate (chi + energy costates): the fuel start at p = 1, then
 `LegSolver.to_bang_bang` twice from it:
 - "old": the control used until 2026-12-15 (bang-bang only from the walk's end, back to the
   target after a refinement, hybr after every failed damped Newton, no jump guard);
-- "new": RouteOptions' defaults.
+- "new": CR3BPRouteOptions' defaults.
 Per candidate: wall time, Newton solves, the p bang-bang was solved from, and its m_f.
 
     python research/cr3bp_walk.py                    # the stored L1 -> L2 candidate (~25 s)
@@ -32,14 +32,14 @@ import numpy as np
 
 from orbit_opt import catalogue
 from orbit_opt.cr3bp import tof_walk
-from orbit_opt.cr3bp.leg import RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions
 from orbit_opt.cr3bp import work as cr3bp_work
 
 ROOT = Path(__file__).resolve().parents[1]
 
-OLD = replace(RouteOptions(), bang_bang_from=math.inf, regrow=None, hybr_below=math.inf,
+OLD = replace(CR3BPRouteOptions(), bang_bang_from=math.inf, regrow=None, hybr_below=math.inf,
               max_jump=math.inf)
-NEW = RouteOptions()
+NEW = CR3BPRouteOptions()
 
 
 def de_candidates(name, seed, stats=None, extra=()):
@@ -85,7 +85,7 @@ def walk(problem, payload, opts):
     tp, leg = cr3bp_work.SOLVERS.get(problem)
     n = cr3bp_work.n_chi(problem)
     x0, xf, tof = tp.boundary(payload[:n])
-    z1 = leg.fuel_from_energy(x0, xf, tof, payload[n:], RouteOptions())
+    z1 = leg.fuel_from_energy(x0, xf, tof, payload[n:], CR3BPRouteOptions())
     if z1 is None:
         return None
     calls = {"n": 0}
@@ -124,7 +124,7 @@ def main():
             n = cr3bp_work.n_chi(problem)
             for k, pl in enumerate(pls):
                 t = time.perf_counter()
-                f = tof_walk.fly(tp, leg, pl[:n], pl[n:], RouteOptions())
+                f = tof_walk.fly(tp, leg, pl[:n], pl[n:], CR3BPRouteOptions())
                 out.append(dict(case=name, seed=s, candidate=k, flew=f.z is not None,
                                 walked=f.walked, tof_tu=[round(c, 4) for c, _, _ in f.tries],
                                 wall_s=round(time.perf_counter() - t, 1)))

@@ -55,7 +55,7 @@ def cr3bp_start(a) -> dict:
 
 def cr3bp_nlp(a) -> dict:
     from orbit_opt import catalogue
-    from orbit_opt.cr3bp.leg import RouteOptions
+    from orbit_opt.cr3bp.leg import CR3BPRouteOptions
     from orbit_opt.cr3bp import nlp
     from orbit_opt.cr3bp.work import P_NLP_START, SOLVERS, n_chi
     p = catalogue.builtin("paper001-l1halo-l2halo")
@@ -65,7 +65,7 @@ def cr3bp_nlp(a) -> dict:
     k = n_chi(p)
     chi0, ze = params[:k], params[k:]
     x0, xf, tof = tp.boundary(chi0)
-    ro = RouteOptions()
+    ro = CR3BPRouteOptions()
     t = time.perf_counter()
     z1 = leg.fuel_from_energy(x0, xf, tof, ze, ro)
     if z1 is None:

@@ -11,7 +11,7 @@ import json, sys, time
 import numpy as np
 from orbit_opt.interplanetary.leg_route import solve_leg
 from orbit_opt.interplanetary import earth_mars, cases as catalogue, multileg
-from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import LegSolver, CR3BPRouteOptions
 from orbit_opt.cr3bp.problem import HaloToHaloProblem, HaloSpec
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
 
@@ -34,10 +34,10 @@ rec("chain_earth_venus", m_f=repr(s.m_f_kg), z=[repr(v) for v in s.z], law=s.law
     stages=[(r.stage, r.p, r.converged, r.nfev) for r in s.stages], wall=time.perf_counter() - t)
 
 P0 = HaloToHaloProblem()
-for name, p, chi, ro in (("cr3bp_l1l2", P0, [P0.constants.days_to_tu(13.9782), 0.180911, 1.798613], RouteOptions()),
-                ("cr3bp_l1l2_paper", P0, [P0.constants.days_to_tu(13.48), 0.3451, 1.4874], RouteOptions()),
+for name, p, chi, ro in (("cr3bp_l1l2", P0, [P0.constants.days_to_tu(13.9782), 0.180911, 1.798613], CR3BPRouteOptions()),
+                ("cr3bp_l1l2_paper", P0, [P0.constants.days_to_tu(13.48), 0.3451, 1.4874], CR3BPRouteOptions()),
                 ("cr3bp_l1l2_10k", HaloToHaloProblem(departure=HaloSpec("L1", 10000.0),
-                                                      arrival=HaloSpec("L2", 10000.0)), [P0.constants.days_to_tu(13.48), 0.3451, 1.4874], RouteOptions(energy_starts=12))):
+                                                      arrival=HaloSpec("L2", 10000.0)), [P0.constants.days_to_tu(13.48), 0.3451, 1.4874], CR3BPRouteOptions(energy_starts=12))):
     t = time.perf_counter()
     chi = np.array(chi)
     x0, xf, tof = p.boundary(chi)

@@ -226,5 +226,6 @@ def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobR
     n = k.parameters(problem) if callable(k.parameters) else k.parameters
     params = np.asarray(params, float)
     if params.shape != (n,) or not np.all(np.isfinite(params)):
-        raise ProblemError(f"parameters: job {kind!r} expects {n} finite values, got {params.size}")
+        raise ProblemError(f"parameters: job {kind!r} expects {n} finite values, got "
+                           f"{params.size}")
     return k.run(problem, params, on_progress or (lambda *a, **k: None))

@@ -7,7 +7,7 @@ import pytest
 
 from orbit_opt.cr3bp import EARTH_MOON, store
 from orbit_opt.verify.cr3bp import check_record
-from orbit_opt.cr3bp.leg import RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point
 from orbit_opt.cr3bp.problem import CircularToHaloProblem, circular_state, kick_direction
 from orbit_opt.cr3bp.definition import from_definition, to_definition
@@ -103,7 +103,7 @@ def test_bad_kick_definitions_are_rejected_naming_the_field(value):
 def stored_start():
     """The stored circular -> L1 halo extremal as a Point of the kick problem at dv0 = 0."""
     sol = stored("circular-l1halo")
-    ev = ChiEvaluator(ON, RouteOptions())
+    ev = ChiEvaluator(ON, CR3BPRouteOptions())
     chi = np.r_[[sol["chi"][k] for k in OFF.chi_names], 0.0, 0.0, 0.0]
     x0, xf, tof = ON.boundary(chi)
     lam0 = np.array(sol["legs"][0]["lambda0"]) / np.r_[[sol["spacecraft"]["m0_kg"]] * 6, 1.0]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from orbit_opt import catalogue
-from orbit_opt.cr3bp.leg import RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions
 from orbit_opt.cr3bp import work as cw
 
 PAPER_CHI = np.array([3.104, 0.3451, 1.4874])     # 13.48 d, Table 10's solution
@@ -33,7 +33,7 @@ def branches():
     p = catalogue.builtin("paper001-l1halo-l2halo").with_overrides(["search.energy_starts=0"])
     tp, leg = cw.SOLVERS.get(p)
     x0, xf, tof = tp.boundary(PAPER_CHI)
-    sols = leg.energy_solutions(x0, xf, tof, RouteOptions(energy_starts=24), tp.act_origin, seed=3)
+    sols = leg.energy_solutions(x0, xf, tof, CR3BPRouteOptions(energy_starts=24), tp.act_origin, seed=3)
     hi = [s for s in sols if s[0] * 1000 > 990.0]
     lo = [s for s in sols if s[0] * 1000 < 975.0]
     assert hi and lo, [s[0] for s in sols]

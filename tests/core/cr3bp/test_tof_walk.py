@@ -16,7 +16,7 @@ from paths import DATA
 from orbit_opt import catalogue
 from orbit_opt.verify import cr3bp as check
 from orbit_opt.cr3bp import tof_walk
-from orbit_opt.cr3bp.leg import RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions
 from orbit_opt.cr3bp import work as cr3bp_work
 
 CAND = json.loads((Path(DATA) /
@@ -35,12 +35,12 @@ def case():
 @pytest.fixture(scope="module")
 def flown(case):
     _, tp, leg, chi, ze = case
-    return tof_walk.fly(tp, leg, chi, ze, RouteOptions())
+    return tof_walk.fly(tp, leg, chi, ze, CR3BPRouteOptions())
 
 
 def test_the_fuel_start_fails_at_the_candidates_own_tof(case):
     _, tp, leg, chi, ze = case
-    f = tof_walk.fly(tp, leg, chi, ze, replace(RouteOptions(), tof_walk_steps=0))
+    f = tof_walk.fly(tp, leg, chi, ze, replace(CR3BPRouteOptions(), tof_walk_steps=0))
     assert f.z is None and not f.walked
     assert f.tries == [(float(chi[0]), True, False)]
     np.testing.assert_array_equal(f.chi, chi)

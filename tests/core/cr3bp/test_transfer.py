@@ -11,7 +11,7 @@ import pytest
 
 from orbit_opt.cr3bp import EARTH_MOON, ballistic
 from orbit_opt.cr3bp.act import act_to_costates, costates_to_act
-from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import LegSolver, CR3BPRouteOptions
 from orbit_opt.cr3bp.nlp import ChiEvaluator
 from orbit_opt.cr3bp.problem import (
     CircularToHaloProblem,
@@ -202,7 +202,7 @@ def test_neighbour_problem_converges():
     chi = np.array([pb.constants.days_to_tu(13.48), 0.3451, 1.4874])
     x0, xf, tof = pb.boundary(chi)
     leg = LegSolver(pb.spacecraft, pb.constants)
-    r = leg.solve(x0, xf, tof, RouteOptions(energy_starts=12), pb.act_origin)
+    r = leg.solve(x0, xf, tof, CR3BPRouteOptions(energy_starts=12), pb.act_origin)
     assert r.converged and r.law == "bang_bang"
     assert r.residual_norm < 1e-10 and abs(r.y_f[13]) < 1e-10
     assert len(r.switch_times) >= 2

@@ -24,7 +24,7 @@ import pytest
 from paths import DATA
 
 from orbit_opt import catalogue
-from orbit_opt.cr3bp.leg import RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions
 from orbit_opt.shooting import smoothing
 from orbit_opt.cr3bp import work as cr3bp_work
 
@@ -45,7 +45,7 @@ def start():
     problem = catalogue.builtin(CAND["problem"])
     tp, leg = cr3bp_work.SOLVERS.get(problem)
     x0, xf, tof = tp.boundary(np.array(CAND["chi"]))
-    z1 = leg.fuel_from_energy(x0, xf, tof, np.array(CAND["z_energy"]), RouteOptions())
+    z1 = leg.fuel_from_energy(x0, xf, tof, np.array(CAND["z_energy"]), CR3BPRouteOptions())
     assert z1 is not None
     return leg, (x0, xf, tof), z1, tp.spacecraft.m0_kg
 
@@ -53,7 +53,7 @@ def start():
 def _walk(start, **opts):
     leg, (x0, xf, tof), z1, m0 = start
     stages = []
-    bb, z, p = leg.to_bang_bang(x0, xf, tof, z1, 1.0, replace(RouteOptions(), **opts), stages)
+    bb, z, p = leg.to_bang_bang(x0, xf, tof, z1, 1.0, replace(CR3BPRouteOptions(), **opts), stages)
     assert bb.converged
     return bb.m_f * m0, p, stages
 
@@ -64,7 +64,7 @@ def test_the_walk_stops_at_the_first_p_whose_bang_bang_converges(start):
     # first step (p 1 -> 2, which no guard can judge) and so by the host's last bits: one-ulp
     # changes of z_energy or chi[0] send it to the other one on an AVX2 host
     assert m_f == pytest.approx(997.0428, abs=1e-3) or m_f == pytest.approx(993.80, abs=0.02)
-    assert p < RouteOptions().p_max and math.log2(p) == int(math.log2(p)) and p >= 8
+    assert p < CR3BPRouteOptions().p_max and math.log2(p) == int(math.log2(p)) and p >= 8
     tries = [s for s in stages if s[0] == "bang_bang_try"]
     # every power of 2 from 8 below p was tried and failed, and nothing was walked above p
     assert [s[1] for s in tries] == [2.0 ** k for k in range(3, int(math.log2(p)))]
@@ -108,7 +108,7 @@ def _walk_from_p8(leg_at_p8, monkeypatch=None, **opts):
         monkeypatch.setattr(leg, "newton", landing)
     stages = []
     z, p = leg.continuation(x0, xf, tof, np.array(ON_FAMILY["z"]), ON_FAMILY["p"],
-                            replace(RouteOptions(), p_max=64.0, min_step_ratio=1.01, **opts),
+                            replace(CR3BPRouteOptions(), p_max=64.0, min_step_ratio=1.01, **opts),
                             stages)
     if monkeypatch is not None:
         monkeypatch.undo()

@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 from orbit_opt.dynamics import cartesian
 from orbit_opt.ephemeris import EpochOutOfRange, de421, planet_state, small_bodies
 from orbit_opt.propagation import cartesian_integrators as integrators
-from orbit_opt.interplanetary.leg_route import RouteOptions, energy_mass, energy_solve, solve_leg
+from orbit_opt.interplanetary.leg_route import TwoBodyRouteOptions, energy_mass, energy_solve, solve_leg
 from orbit_opt.propagation.cartesian import LegPropagator
 from orbit_opt.interplanetary import ProblemError, earth_mars
 from orbit_opt.interplanetary.free_epoch import EpochEvaluator, epoch_gradient
@@ -263,7 +263,7 @@ def test_route_on_a_neighbour_problem():
     """Not the paper's spacecraft nor window: 0.4 N, 1200 kg, 4230 + 420 d, arctan smoothing
     (its fuel start has lambda_m0 ~ 0.21, not the paper's 0.5)."""
     pb = earth_mars().with_spacecraft(thrust_n=0.4, m0_kg=1200.0)
-    sol = solve_leg(pb.leg_problem(4230.0, 420.0), RouteOptions(smoothing="fuel_atan"))
+    sol = solve_leg(pb.leg_problem(4230.0, 420.0), TwoBodyRouteOptions(smoothing="fuel_atan"))
     assert sol.converged and sol.law == "bang_bang"
     assert sol.residual_norm < 1e-9
     assert sol.energy_m_f_kg < sol.m_f_kg < 1200.0   # fuel-optimal beats the energy solution

@@ -141,7 +141,7 @@ def test_continuation_done_ends_the_walk_at_a_reached_target():
 def test_every_dynamics_uses_the_shared_loop(monkeypatch):
     """The two-body leg route and the CR3BP leg both walk p through continue_smoothing (a
     spy counts the calls): one continuation loop, several dynamics."""
-    from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+    from orbit_opt.cr3bp.leg import LegSolver, CR3BPRouteOptions
     from orbit_opt.cr3bp.problem import HaloToHaloProblem
     from orbit_opt.interplanetary import leg_route as route
     from orbit_opt.interplanetary import earth_mars
@@ -161,6 +161,6 @@ def test_every_dynamics_uses_the_shared_loop(monkeypatch):
     pb = HaloToHaloProblem()
     chi = np.array([pb.constants.days_to_tu(13.48), 0.3451, 1.4874])
     x0, xf, tof = pb.boundary(chi)
-    r = LegSolver(pb.spacecraft, pb.constants).solve(x0, xf, tof, RouteOptions(), pb.act_origin)
+    r = LegSolver(pb.spacecraft, pb.constants).solve(x0, xf, tof, CR3BPRouteOptions(), pb.act_origin)
     assert r.converged and r.law == "bang_bang" and len(calls) == 2
-    assert calls[1] == smoothing.doubling(1.0, RouteOptions().p_max)
+    assert calls[1] == smoothing.doubling(1.0, CR3BPRouteOptions().p_max)

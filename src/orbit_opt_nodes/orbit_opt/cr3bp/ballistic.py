@@ -16,7 +16,7 @@ The state transition matrix Phi = d s(t) / d s(0) (6x6) comes from heyoka's firs
 variational equations (hy.var_ode_sys): the 36 extra states are Phi row by row.
 
 Compiled objects are built once per process (lru_cache) and cached on disk across processes
-(jit._enable_disk_cache). They are templates: copy them (copy.copy) before use, as the
+(propagation.cache). They are templates: copy them (copy.copy) before use, as the
 helpers below do.
 """
 from __future__ import annotations
@@ -28,7 +28,7 @@ from functools import lru_cache
 import heyoka as hy
 import numpy as np
 
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation.cache import enable_disk_cache
 
 STATE_NAMES = ["x", "y", "z", "vx", "vy", "vz"]
 PAR_MU = 0
@@ -86,7 +86,7 @@ def _sys_pairs():
 @lru_cache(maxsize=None)
 def integrator_template():
     """6-state ballistic integrator, tol = machine epsilon; copy before use."""
-    jit._enable_disk_cache()
+    enable_disk_cache()
     return hy.taylor_adaptive(_sys_pairs(), [0.5, 0.0, 0.0, 0.0, 0.5, 0.0], pars=[0.01])
 
 
@@ -94,7 +94,7 @@ def integrator_template():
 def stm_integrator_template():
     """42-state integrator (state + STM row-major), with two terminal events on y = 0:
     EV_Y_DOWN (y decreasing) and EV_Y_UP (y increasing). Copy before use."""
-    jit._enable_disk_cache()
+    enable_disk_cache()
     vsys = hy.var_ode_sys(_sys_pairs(), hy.var_args.vars, order=1)
     y = system().s[1]
     events = [hy.t_event(y, direction=hy.event_direction.negative),
@@ -107,7 +107,7 @@ def stm_integrator_template():
 
 @lru_cache(maxsize=None)
 def _cfuncs():
-    jit._enable_disk_cache()
+    enable_disk_cache()
     b = system()
     return hy.cfunc(b.rhs, b.s), hy.cfunc([b.jacobi], b.s)
 

@@ -222,7 +222,7 @@ def to_definition(p) -> dict:
         dep = dict(type="gto", perigee_altitude_km=float(p.perigee_altitude_km),
                    apogee_radius_km=float(p.apogee_radius_km), omega=p.omega,
                    tau_max=float(p.tau_max), energy=p.energy)
-        kf = p._kick_fields()          # {} with the kick off: the definition as before
+        kf = p.kick_fields()          # {} with the kick off: the definition as before
         if "dv0_kick" in kf:
             dep["dv0_kick"] = kf.pop("dv0_kick")
         return dict(type="gto_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
@@ -239,4 +239,4 @@ def to_definition(p) -> dict:
                 r0_km=float(p.r0_km), arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),
                 omega_bounds=list(p.omega_bounds), inc_bounds=list(p.inc_bounds),
                 theta_bounds=list(p.theta_bounds), tau_h_bounds=list(p.tau_h_bounds),
-                **p._kick_fields())
+                **p.kick_fields())

@@ -678,9 +678,9 @@ class GtoToHaloProblem(CurveToHaloChi):
                     apogee_radius_km=self.apogee_radius_km, omega=self.omega,
                     tau_max=self.tau_max, energy=self.energy, tof_days=list(self.tof_days),
                     tau_s_bounds=list(self.tau_s_bounds), tau_h_bounds=list(self.tau_h_bounds),
-                    segments=self.segments, **self._kick_fields())
+                    segments=self.segments, **self.kick_fields())
 
-    def _kick_fields(self):
+    def kick_fields(self):
         """{"dv0_bounds_km_s": [lo, hi][, "dv0_kick": [...]]} with the kick on, {} without
         (records and definitions unchanged)."""
         if not self.kick:

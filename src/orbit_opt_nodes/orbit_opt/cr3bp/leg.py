@@ -33,6 +33,7 @@ from orbit_opt.cr3bp.act import act_to_costates
 from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants
 from orbit_opt.propagation.cartesian import LegPropagator
 from orbit_opt.shooting import newton, smoothing
+from orbit_opt.shooting.smoothing import RouteOptions
 from orbit_opt.spacecraft import Spacecraft
 
 # Table 10 box for the ACT variables (beta, beta_dot, gamma, gamma_dot, Lambda, Lambda_dot)
@@ -41,8 +42,9 @@ TABLE10_ACT_UPPER = (0.5, 10.0, 0.5, 10.0, 0.1, 0.1)
 
 
 @dataclass(frozen=True)
-class RouteOptions:
-    """Settings of the CR3BP leg route (LegSolver.solve and its stages).
+class CR3BPRouteOptions(RouteOptions):
+    """Settings of the CR3BP leg route (LegSolver.solve and its stages): shooting.smoothing's
+    RouteOptions with the CR3BP's defaults, plus the energy stage's and the walk's own.
 
     Parameters
     ----------
@@ -497,7 +499,7 @@ class LegSolver:
                          p if law.startswith("fuel_") else None, list(stages or []))
 
     # -- route stages ---------------------------------------------------------------------------
-    def act_samples(self, x0, n, opts: RouteOptions, origin=(0.0, 0.0, 0.0), seed=None):
+    def act_samples(self, x0, n, opts: CR3BPRouteOptions, origin=(0.0, 0.0, 0.0), seed=None):
         """n energy starts drawn uniformly in the ACT box of opts (eq. 43, act.py).
 
         Parameters
@@ -506,7 +508,7 @@ class LegSolver:
             Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
         n : int
             Number of samples.
-        opts : RouteOptions
+        opts : CR3BPRouteOptions
             act_lower, act_upper and the default seed.
         origin : tuple of 3 float, optional
             The ACT frame's origin (the barycentre; the Earth for geocentric departures).
@@ -526,7 +528,7 @@ class LegSolver:
             out.append(act_to_costates(a, x0, self.mu, origin))
         return out
 
-    def energy_solutions(self, x0, xf, tof, opts: RouteOptions, origin=(0.0, 0.0, 0.0),
+    def energy_solutions(self, x0, xf, tof, opts: CR3BPRouteOptions, origin=(0.0, 0.0, 0.0),
                          extra_starts=(), seed=None, max_solutions=None, max_nfev=40):
         """Distinct converged energy solutions [(m_f energy, z6)], best first (stops after
         max_solutions distinct ones if given).
@@ -537,7 +539,7 @@ class LegSolver:
         ----------
         x0, xf, tof
             As in residual.
-        opts : RouteOptions
+        opts : CR3BPRouteOptions
             The ACT box, sample count and seed.
         origin : tuple of 3 float, optional
             The ACT frame's origin.
@@ -570,7 +572,7 @@ class LegSolver:
         sols.sort(key=lambda s: -s[0])
         return sols
 
-    def fuel_from_energy(self, x0, xf, tof, z_energy, opts: RouteOptions):
+    def fuel_from_energy(self, x0, xf, tof, z_energy, opts: CR3BPRouteOptions):
         """Converged fuel_exp solution at p = 1 from an energy solution, or None.
 
         Parameters
@@ -579,7 +581,7 @@ class LegSolver:
             As in residual.
         z_energy : array (6,)
             The energy solution's lambda(t0).
-        opts : RouteOptions
+        opts : CR3BPRouteOptions
             The fuel starts' lambda_m0 values, scale factors and tries.
 
         Returns
@@ -590,7 +592,7 @@ class LegSolver:
         r = self.fuel_start(x0, xf, tof, z_energy, opts)
         return None if r is None else r.z
 
-    def fuel_start(self, x0, xf, tof, z_energy, opts: RouteOptions):
+    def fuel_start(self, x0, xf, tof, z_energy, opts: CR3BPRouteOptions):
         """fuel_from_energy's converged Newton solve (z, |F|, propagation at z), or None.
 
         Parameters
@@ -614,7 +616,7 @@ class LegSolver:
             starts, lambda z0: _Solved(*self.newton(x0, xf, tof, z0, "fuel_exp", 1.0)),
             opts.newton_tries)
 
-    def continuation(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None, done=None):
+    def continuation(self, x0, xf, tof, z, p0, opts: CR3BPRouteOptions, stages=None, done=None):
         """Smoothing continuation p0 -> p_max (p0 2^k, shooting/smoothing); returns
         (z, p_reached). done(z, p): see smoothing.continue_smoothing; the steps: walk_steps.
 
@@ -626,7 +628,7 @@ class LegSolver:
             The fuel_exp solution at p0.
         p0 : float
             Its smoothing parameter (eq. 30).
-        opts : RouteOptions
+        opts : CR3BPRouteOptions
             p_max, min_step_ratio, regrow, hybr_below, max_jump.
         stages : list, optional
             Gets ("smooth", p, True, m_f, wall_s) per converged step.
@@ -644,7 +646,7 @@ class LegSolver:
         return smoothing.continue_smoothing(step, z, p0, smoothing.doubling(p0, opts.p_max),
                                             opts.min_step_ratio, on_step, done, opts.regrow)
 
-    def walk_steps(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
+    def walk_steps(self, x0, xf, tof, z, p0, opts: CR3BPRouteOptions, stages=None):
         """(step, on_step) of the smoothing walk from (z, p0) for smoothing.continue_smoothing.
 
         Each step is damped Newton from the last solution; MINPACK hybrj follows a failed one
@@ -662,7 +664,7 @@ class LegSolver:
             The fuel_exp solution at p0.
         p0 : float or None
             Its smoothing parameter (None: z solves none).
-        opts : RouteOptions
+        opts : CR3BPRouteOptions
             hybr_below, max_jump.
         stages : list, optional
             Gets ("smooth", p, True, m_f, wall_s) per converged step.
@@ -695,7 +697,7 @@ class LegSolver:
             hist.append((math.log(p0), float(self.propagate(x0, z, tof, "fuel_exp", p0).y[6])))
         return step, on_step
 
-    def to_bang_bang(self, x0, xf, tof, z, p0, opts: RouteOptions, stages=None):
+    def to_bang_bang(self, x0, xf, tof, z, p0, opts: CR3BPRouteOptions, stages=None):
         """Continuation from (z, p0) to the exact bang-bang solution: (bang-bang LegResult,
         the smoothed z it was solved from, that z's p).
 
@@ -716,7 +718,7 @@ class LegSolver:
             The fuel_exp solution at p0.
         p0 : float
             Its smoothing parameter (eq. 30).
-        opts : RouteOptions
+        opts : CR3BPRouteOptions
             p_max, bang_bang_from and the walk's settings.
         stages : list, optional
             The stage log to append to.
@@ -768,7 +770,7 @@ class LegSolver:
         z, nF, ok, pr = self.newton(x0, xf, tof, z0, "bang_bang", max_nfev=max_nfev)
         return self.result(x0, xf, tof, z, "bang_bang")
 
-    def solve(self, x0, xf, tof, opts: RouteOptions = RouteOptions(), origin=(0.0, 0.0, 0.0),
+    def solve(self, x0, xf, tof, opts: CR3BPRouteOptions = CR3BPRouteOptions(), origin=(0.0, 0.0, 0.0),
               energy_z=None) -> LegResult:
         """Full route: energy (ACT multistart) -> p = 1 -> continuation -> bang-bang.
         Tries the energy solutions in order of energy-optimal mass; returns the first
@@ -778,7 +780,7 @@ class LegSolver:
         ----------
         x0, xf, tof
             As in residual.
-        opts : RouteOptions, optional
+        opts : CR3BPRouteOptions, optional
             The route's settings.
         origin : tuple of 3 float, optional
             The ACT frame's origin (the barycentre; the Earth for geocentric departures).

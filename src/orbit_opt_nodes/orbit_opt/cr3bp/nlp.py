@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from orbit_opt.cr3bp.leg import LegResult, LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions, LegResult, LegSolver
 from orbit_opt.shooting.family_nlp import Evaluation, maximise, recentred
 from orbit_opt.shooting.tracking import track_line
 
@@ -56,7 +56,7 @@ class ChiEvaluator:
     ----------
     problem : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
         The transfer (boundary(chi), boundary_jacobian(chi), lower(), upper(), periods()).
-    route : RouteOptions, optional
+    route : CR3BPRouteOptions, optional
         The leg route's settings.
     leg : LegSolver, optional
         The shooter (default: one for the problem's spacecraft and constants).
@@ -71,7 +71,7 @@ class ChiEvaluator:
         For another law.
     """
 
-    def __init__(self, problem, route: RouteOptions = RouteOptions(), leg: LegSolver = None,
+    def __init__(self, problem, route: CR3BPRouteOptions = CR3BPRouteOptions(), leg: LegSolver = None,
                  law: str = "bang_bang", p: float = 1.0):
         if law not in ("bang_bang", "fuel_exp"):
             raise ValueError(f"law must be 'bang_bang' or 'fuel_exp', got {law!r}")

@@ -826,8 +826,8 @@ class CircularToHaloProblem(ToHalo):
         return dict(name=self.name, r0_km=self.r0_km, tof_days=list(self.tof_days),
                     omega_bounds=list(self.omega_bounds), inc_bounds=list(self.inc_bounds),
                     theta_bounds=list(self.theta_bounds), tau_h_bounds=list(self.tau_h_bounds),
-                    **self._kick_fields())
+                    **self.kick_fields())
 
-    def _kick_fields(self):
+    def kick_fields(self):
         """{"dv0_bounds_km_s": [lo, hi]} with the kick on, {} without (records unchanged)."""
         return dict(dv0_bounds_km_s=list(self.dv0_bounds_km_s)) if self.kick else {}

@@ -1,7 +1,8 @@
 """Multiple shooting for a CR3BP leg (paper 001's TPBVP, split in time).
 
 A leg that leaves a spiral (a geocentric orbit of ~100 000 km apogee) and coasts for weeks is
-badly conditioned for single shooting (d final state / d lambda(t0) ~ 1e7, docs/model-facts.md#gto-spiral-sensitivity): Newton
+badly conditioned for single shooting (d final state / d lambda(t0) ~ 1e7,
+docs/model-facts.md#gto-spiral-sensitivity): Newton
 on lambda(t0) alone stalls. Here [0, TOF] is split into `segments` equal pieces; the unknowns
 are lambda(t0) and the full state + costate vector at each interior node, the residuals the
 continuity at every node and eq. (47) at tf:

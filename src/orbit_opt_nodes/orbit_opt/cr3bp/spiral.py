@@ -31,7 +31,7 @@ import numpy as np
 
 from orbit_opt.cr3bp import ballistic
 from orbit_opt.dynamics import cartesian
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation.cache import enable_disk_cache
 
 N_STATE = 7
 # 18.39 TU from a 400-km perigee is ~60 revolutions; ~12 000 Taylor steps at tol 1e-15
@@ -41,7 +41,7 @@ MAX_STEPS = 400000
 @lru_cache(maxsize=None)
 def integrator_template():
     """7-state tangential-thrust integrator (tol machine epsilon); copy before use."""
-    jit._enable_disk_cache()
+    enable_disk_cache()
     x = list(hy.make_vars("rx", "ry", "rz", "vx", "vy", "vz", "m"))
     r, v, m = x[0:3], x[3:6], x[6]
     T, c = hy.par[cartesian.PAR_T], hy.par[cartesian.PAR_C]

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions, LegSolver
 
 
 @dataclass
@@ -31,7 +31,7 @@ class Flown:
         return len(self.tries) > 1
 
 
-def fly(problem, leg: LegSolver, chi, z_energy, opts: RouteOptions) -> Flown:
+def fly(problem, leg: LegSolver, chi, z_energy, opts: CR3BPRouteOptions) -> Flown:
     """The fuel start at chi from the energy costates z_energy (6), else along TOF to the
     upper bound in opts.tof_walk_steps equal steps (0: no walk). The energy family is
     followed by LegSolver.newton (hybr); the walk ends when a step loses it."""

@@ -23,7 +23,7 @@ from scipy.stats import qmc
 
 from orbit_opt.cr3bp import tof_walk
 from orbit_opt.cr3bp.act import act_to_costates
-from orbit_opt.cr3bp.leg import LegResult, LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions, LegResult, LegSolver
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point, optimise_tr
 
 
@@ -59,7 +59,7 @@ class PipelineOptions:
     util_max : float or None, optional
         Rank the global points by energy m_f minus (utilisation - util_max)+ (None: by energy
         m_f alone).
-    route : RouteOptions, optional
+    route : CR3BPRouteOptions, optional
         The leg route's settings (ACT box, fuel starts, bang-bang walk).
     """
     n_global: int = 64               # Sobol points (a power of 2 is balanced)
@@ -80,7 +80,7 @@ class PipelineOptions:
     # energy propellant / (T_max / c x TOF) (as cr3bp/work.row_costs); None: by
     # energy m_f alone
     util_max: float | None = None
-    route: RouteOptions = RouteOptions()
+    route: CR3BPRouteOptions = CR3BPRouteOptions()
 
 
 @dataclass
@@ -136,7 +136,7 @@ def global_energy_stage(problem, leg: LegSolver, opts: PipelineOptions):
     lo, hi = problem.lower(), problem.upper()
     sob = qmc.Sobol(len(lo), scramble=True, seed=opts.seed)
     pts = lo + sob.random(opts.n_global) * (hi - lo)
-    ro = RouteOptions(energy_starts=opts.energy_starts, seed=opts.seed,
+    ro = CR3BPRouteOptions(energy_starts=opts.energy_starts, seed=opts.seed,
                       act_lower=opts.route.act_lower, act_upper=opts.route.act_upper)
     done = []
     for k, chi in enumerate(pts):
@@ -205,7 +205,7 @@ def solve_transfer(problem, opts: PipelineOptions = PipelineOptions(), log=None,
     if not cands:
         raise RuntimeError("global stage: no energy solution anywhere in the box")
 
-    ro_nlp = RouteOptions(p_max=opts.p_nlp, lambda_m0_values=opts.route.lambda_m0_values,
+    ro_nlp = CR3BPRouteOptions(p_max=opts.p_nlp, lambda_m0_values=opts.route.lambda_m0_values,
                           scale_factors=opts.route.scale_factors)
     ev_s = ChiEvaluator(problem, leg=leg, law="fuel_exp", p=opts.p_nlp)
     smooth = []

@@ -18,7 +18,7 @@ import numpy as np
 
 from orbit_opt.cr3bp import store, tof_walk
 from orbit_opt.cr3bp.act import act_to_costates
-from orbit_opt.cr3bp.leg import LegSolver, RouteOptions
+from orbit_opt.cr3bp.leg import CR3BPRouteOptions, LegSolver
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point, optimise_tr
 from orbit_opt.cr3bp.request import CR3BP
 from orbit_opt.kinds import JobKind, JobResult, Route, RowKind, RowResult
@@ -29,7 +29,7 @@ WARM_ROWS = 2                 # warm starts per row (multistep.ROUTES["cr3bp"].w
 # [energy m_f kg, converged 0/1, z_energy (6), utilisation, flyable 0/1, m_f at p = 1 kg]
 ENERGY_OUT = 5 + WARM
 P_NLP_START = 1.0
-# Newton tries of the flyability test (route_job keeps RouteOptions' 4): on L1 -> L2 seeds 1
+# Newton tries of the flyability test (route_job keeps CR3BPRouteOptions' 4): on L1 -> L2 seeds 1
 # and 2, 1 try flagged the same 16 of 81 converged rows flyable as 4 did, in 40 % of the time
 # (the test took 36 % of the global stage with 4), measured 2026-12-15
 FLY_TRIES = 1
@@ -113,7 +113,7 @@ def energy_rows(problem, rows):
     tp, leg = SOLVERS.get(problem)
     s = problem.search
     k = n_chi(problem)
-    ro = RouteOptions(energy_starts=s.energy_starts)
+    ro = CR3BPRouteOptions(energy_starts=s.energy_starts)
     out = np.full((len(rows), ENERGY_OUT), math.nan)
     out[:, 1] = 0.0
     for i, row in enumerate(rows):
@@ -157,7 +157,7 @@ def _flyable(leg, x0, xf, tof, z_energy) -> tuple[float, float]:
     best-ranked start only: a row flagged flyable is one route_job's fuel start will solve),
     else (0.0, NaN)."""
     try:
-        r = leg.fuel_start(x0, xf, tof, z_energy, RouteOptions(newton_tries=FLY_TRIES))
+        r = leg.fuel_start(x0, xf, tof, z_energy, CR3BPRouteOptions(newton_tries=FLY_TRIES))
         m1 = math.nan if r is None else float(r.propagation.y[6])   # Newton's own propagation
         return (1.0, m1) if math.isfinite(m1) else (0.0, math.nan)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
@@ -206,7 +206,7 @@ def route_job(problem, params, on_progress) -> JobResult:
     k = n_chi(problem)
     chi0, ze = np.asarray(params[:k], float), np.asarray(params[k:], float)
     m0 = tp.spacecraft.m0_kg
-    ro = RouteOptions()
+    ro = CR3BPRouteOptions()
     t = time.perf_counter()
     # the fuel start at p = 1; when it fails, along the energy family toward longer TOF
     flown = tof_walk.fly(tp, leg, chi0, ze, ro)
@@ -224,7 +224,7 @@ def route_job(problem, params, on_progress) -> JobResult:
     chi0 = flown.chi
     x0, xf, tof = tp.boundary(chi0)
     stages = [("start", 1.0, True, math.nan, time.perf_counter() - t)]
-    # the walk stops at the first p = 2^k >= RouteOptions.bang_bang_from whose bang-bang
+    # the walk stops at the first p = 2^k >= CR3BPRouteOptions.bang_bang_from whose bang-bang
     # Newton converges; its failed tries are progress entries too ("bang_bang_try")
     bb, z, p = leg.to_bang_bang(x0, xf, tof, z1, P_NLP_START, ro, stages)
     for i, st in enumerate(stages[1:]):

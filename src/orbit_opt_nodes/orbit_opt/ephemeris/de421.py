@@ -27,7 +27,7 @@ from orbit_opt.constants import DAY_S, MJD2000_JD
 
 MU_SUN_KM3_S2 = 132712440040.9446   # DE421 GMS with its AU, see module docstring
 
-_BODIES = {"mercury": "mercury", "venus": "venus", "earth": "earth", "emb": "earthmoon",
+BODIES = {"mercury": "mercury", "venus": "venus", "earth": "earth", "emb": "earthmoon",
            "moon": "moon", "mars": "mars", "jupiter": "jupiter", "saturn": "saturn",
            "uranus": "uranus", "neptune": "neptune", "pluto": "pluto", "sun": "sun"}
 
@@ -98,9 +98,9 @@ class DE421:
             rm, vm, am = self._raw("moon", jd)
             k = 1.0 / (1.0 + self.emrat)
             return r - k * rm, v - k * vm, a - k * am
-        if body not in _BODIES:
-            raise KeyError(f"body {body!r} not in DE421; choose from {sorted(_BODIES)}")
-        return self._raw(_BODIES[body], jd)
+        if body not in BODIES:
+            raise KeyError(f"body {body!r} not in DE421; choose from {sorted(BODIES)}")
+        return self._raw(BODIES[body], jd)
 
     def state(self, body: str, t_mjd2000: float, center: str = "sun"):
         """(r km, v km/s, a km/s^2) of body relative to center ('sun' or 'ssb'), ICRF."""

@@ -25,7 +25,8 @@ class Archive:
     """Keeps converged extremals (J_mod <= tolerance) that differ in x7f or arc structure.
 
     t_f alone does not distinguish solutions: a coast at either end can be stretched without
-    changing the transfer (free-time degeneracy, docs/model-facts.md#free-time-degeneracy), so x7f and the arc count do.
+    changing the transfer (free-time degeneracy, docs/model-facts.md#free-time-degeneracy),
+    so x7f and the arc count do.
     """
     tolerance: float = 1e-8
     x7f_resolution: float = 1e-5

@@ -25,7 +25,7 @@ from scipy.optimize import least_squares
 from orbit_opt.dynamics.equinoctial import PAR_C, PAR_THROTTLE, PAR_U_MAX
 from orbit_opt.equinoctial.cost import Evaluation, TransferEvaluator
 from orbit_opt.equinoctial.problem import Problem
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation import equinoctial_integrators
 from orbit_opt.propagation.equinoctial import GuardSettings
 
 _TIME_LIMIT = hy.taylor_outcome.time_limit
@@ -58,11 +58,11 @@ class StructuredShooting:
         self.tf_fixed_tu = None if tf_s is None else tf_s / self.tu
         if not free_time and tf_s is None:
             raise ValueError("fixed-time structured shooting needs tf_s")
-        self._ta = copy.copy(jit.mee_integrator_scheduled(self.tol, guards.mass_floor,
-                                                          guards.p_floor))
+        self._ta = copy.copy(equinoctial_integrators.mee_integrator_scheduled(
+            self.tol, guards.mass_floor, guards.p_floor))
         self._ta.pars[PAR_U_MAX] = problem.u_max
         self._ta.pars[PAR_C] = problem.c
-        self._diag = jit.mee_diagnostics()
+        self._diag = equinoctial_integrators.mee_diagnostics()
         self.n_psi = self.ev.n_residuals - 1
         self.max_steps = guards.max_steps
 

@@ -34,7 +34,7 @@ from orbit_opt.equinoctial.fixed_structure import (
     trace_tf_arclength,
 )
 from orbit_opt.equinoctial.problem import Problem
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation import equinoctial_integrators
 from orbit_opt.propagation.equinoctial import GuardSettings
 
 _TIME_LIMIT = hy.taylor_outcome.time_limit
@@ -68,11 +68,12 @@ class MinTimeShooting:
             self.ev.target_mee = np.asarray(target_mee, float)
         self.tu = self.problem.units.tu_s
         self.x6_fixed = None if x6_0 is None else float(x6_0)
-        self._ta = copy.copy(jit.mee_integrator_scheduled(tol, guards.mass_floor, guards.p_floor))
+        self._ta = copy.copy(equinoctial_integrators.mee_integrator_scheduled(
+            tol, guards.mass_floor, guards.p_floor))
         self._ta.pars[PAR_U_MAX] = self.problem.u_max
         self._ta.pars[PAR_C] = self.problem.c
         self._ta.pars[PAR_THROTTLE] = 1.0
-        self._diag = jit.mee_diagnostics()
+        self._diag = equinoctial_integrators.mee_diagnostics()
         self.max_steps = guards.max_steps
 
     @property

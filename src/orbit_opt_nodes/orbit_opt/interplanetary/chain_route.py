@@ -32,8 +32,12 @@ from orbit_opt.interplanetary.chain_shooting import (
     MultiShooter,
 )
 from orbit_opt.interplanetary.guess import mee_to_rv, rv_to_mee
-from orbit_opt.interplanetary.leg_route import (RouteOptions, StageRecord, logged_steps,
-                                               walk_then_bang_bang)
+from orbit_opt.interplanetary.leg_route import (
+    StageRecord,
+    TwoBodyRouteOptions,
+    logged_steps,
+    walk_then_bang_bang,
+)
 from orbit_opt.shooting import smoothing
 
 
@@ -302,7 +306,7 @@ def fuel_z_from_energy(problem: ChainProblem, z_energy, masses, lm0: float, kfac
     return Fms.pack(vals)
 
 
-def fuel_starts_chain(problem: ChainProblem, z_energy, masses, opts: RouteOptions,
+def fuel_starts_chain(problem: ChainProblem, z_energy, masses, opts: TwoBodyRouteOptions,
                       p_first: float):
     """Ranked fuel starts over the chain (shooting/smoothing.fuel_starts); lambda_m0 = 1 -
     m_f(energy) first."""
@@ -333,7 +337,7 @@ def _sample(ms: MultiShooter, z, n: int):
 
 
 def solve_chain(problem: ChainProblem, guesses: list | None = None,
-                opts: RouteOptions = RouteOptions(), energy_z0=None, fuel_z0=None,
+                opts: TwoBodyRouteOptions = TwoBodyRouteOptions(), energy_z0=None, fuel_z0=None,
                 p_start: float | None = None, on_stage=None, energy_init: str = "legwise",
                 revolutions: int | None = None) -> ChainSolution:
     """Energy -> fuel start -> smoothing continuation -> bang-bang over the chain.
@@ -350,7 +354,7 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         if on_stage is not None:
             on_stage(rec)
 
-    p_list = [2.0 ** k for k in range(1, opts.k_max + 1)]
+    p_list = smoothing.doubling(1.0, opts.p_max)
     energy_z = energy_mf = None
     if fuel_z0 is None:
         t = time.perf_counter()

@@ -28,7 +28,7 @@ from orbit_opt.constants import DAY_S
 from orbit_opt.ephemeris import body_state
 from orbit_opt.interplanetary.leg_route import (
     LegSolution,
-    RouteOptions,
+    TwoBodyRouteOptions,
     energy_mass,
     energy_solve,
     solve_leg,
@@ -109,11 +109,11 @@ class EpochEvaluator:
     ----------
     problem : InterplanetaryProblem
         The departure -> rendezvous problem.
-    opts : RouteOptions, optional
+    opts : TwoBodyRouteOptions, optional
         The leg route's settings.
     """
 
-    def __init__(self, problem: InterplanetaryProblem, opts: RouteOptions = RouteOptions()):
+    def __init__(self, problem: InterplanetaryProblem, opts: TwoBodyRouteOptions = TwoBodyRouteOptions()):
         self.problem = problem
         self.opts = opts
         self.last: LegSolution | None = None
@@ -147,7 +147,7 @@ class EpochEvaluator:
                 # a short arc was born or died (rho ~ 0 over a long stretch): resume the
                 # smoothing at the top p from the same start, then bang-bang again
                 s = solve_leg(lp, self.opts, fuel_z0=self.last.z,
-                              p_start=2.0 ** self.opts.k_max)
+                              p_start=self.opts.p_max)
             if s.converged and s.law == "bang_bang":
                 sol, used_warm = s, True
         if sol is None:
@@ -199,7 +199,7 @@ class FreeEpochResult:
 
 
 def optimise(problem: InterplanetaryProblem, t0_guess: float, tof_guess: float,
-             opts: RouteOptions = RouteOptions(), evaluator: EpochEvaluator | None = None,
+             opts: TwoBodyRouteOptions = TwoBodyRouteOptions(), evaluator: EpochEvaluator | None = None,
              maxiter: int = 40) -> FreeEpochResult:
     """SLSQP over (t0, TOF) within the problem's bounds, maximising m_f.
 
@@ -211,7 +211,7 @@ def optimise(problem: InterplanetaryProblem, t0_guess: float, tof_guess: float,
         Start epoch [MJD2000].
     tof_guess : float
         Start time of flight [d].
-    opts : RouteOptions, optional
+    opts : TwoBodyRouteOptions, optional
         The leg route's settings.
     evaluator : EpochEvaluator, optional
         One that already tracks a family.
@@ -290,7 +290,7 @@ class RankingReport:
 
 
 def cheap_models(problem: InterplanetaryProblem, t0_values, tof_values,
-                 opts: RouteOptions = RouteOptions()) -> RankingReport:
+                 opts: TwoBodyRouteOptions = TwoBodyRouteOptions()) -> RankingReport:
     """Energy-optimal m_f against the fuel-optimal m_f over a grid of chi (each fuel point
     warm-started along a TOF column: tracking, as docs/model-facts.md#continuation-traps
     advises).
@@ -303,7 +303,7 @@ def cheap_models(problem: InterplanetaryProblem, t0_values, tof_values,
         Departure epochs [MJD2000].
     tof_values : iterable of float
         Times of flight [d], the inner loop.
-    opts : RouteOptions, optional
+    opts : TwoBodyRouteOptions, optional
         The leg route's settings.
 
     Returns

@@ -7,7 +7,7 @@
    A caller may pass other energy costates (multi-revolution legs need them).
 2. Fuel start k * [lambda_r, lambda_v]_energy, lambda_m0 (shooting/smoothing.fuel_starts),
    ranked by the residual at the first continuation step; Newton on the best few.
-3. Smoothing continuation (eq. 30), p = 2^k, k = 1..k_max, warm-started; a failed step is
+3. Smoothing continuation (eq. 30), p = 2, 4, .. p_max, warm-started; a failed step is
    refined (geometric midpoint) down to a ratio floor (shooting/smoothing.continue_smoothing,
    the loop every dynamics uses).
 4. Exact bang-bang (eq. 12) with switching events, started from the highest p that converged.
@@ -24,41 +24,25 @@ import numpy as np
 
 from orbit_opt.interplanetary.leg_shooting import LegProblem, Shooter, ShootResult
 from orbit_opt.shooting import smoothing
+from orbit_opt.shooting.smoothing import RouteOptions
 
 
 @dataclass(frozen=True)
-class RouteOptions:
-    """Settings of the two-body leg route (solve_leg) and the chain route (chain_route).
+class TwoBodyRouteOptions(RouteOptions):
+    """The two-body leg route's (solve_leg) and the chain route's (chain_route) settings:
+    shooting.smoothing.RouteOptions, plus
 
     Parameters
     ----------
     smoothing : str, optional
         The smoothed law of eq. 30: "fuel_exp" or "fuel_atan".
-    k_max : int, optional
-        p = 2^1 .. 2^k_max.
-    min_step_ratio : float, optional
-        Refinement floor on p_next / p_prev.
-    lambda_m0_values : tuple of float, optional
-        lambda_m(t0) values of the fuel starts.
-    scale_factors : tuple of float, optional
-        Factors of k0 of the fuel starts (smoothing.fuel_starts).
-    newton_tries : int, optional
-        Best-ranked fuel starts tried.
     samples : int, optional
         Throttle samples per stage (StageRecord).
-    ftol : float, optional
-        The shooters' residual tolerance.
     bang_bang : bool, optional
         End with the exact bang-bang solve (eq. 12).
     """
     smoothing: str = "fuel_exp"            # or "fuel_atan" (eq. 30)
-    k_max: int = 10                        # p = 2^1 .. 2^k_max
-    min_step_ratio: float = 1.02           # refinement floor on p_next / p_prev
-    lambda_m0_values: tuple = (0.5, 0.2, 0.8, 0.1, 0.9)
-    scale_factors: tuple = (1.0, 0.5, 2.0, 0.25, 4.0)
-    newton_tries: int = 4                  # best-ranked fuel starts tried
     samples: int = 241                     # throttle samples per stage
-    ftol: float = 1e-10
     bang_bang: bool = True
 
 
@@ -214,7 +198,7 @@ def energy_mass(problem: LegProblem, z) -> float:
     return float(pr.y[6] * problem.m0_kg)
 
 
-def fuel_starts(problem: LegProblem, z_energy, opts: RouteOptions, p_first: float):
+def fuel_starts(problem: LegProblem, z_energy, opts: TwoBodyRouteOptions, p_first: float):
     """Ranked fuel starts k * z_energy (+ lambda_m0): [(residual norm, z7), ...].
 
     Parameters
@@ -283,7 +267,7 @@ def logged_steps(sh, sample, mass, log):
     return step, on_step
 
 
-def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: RouteOptions,
+def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: TwoBodyRouteOptions,
                         make_bang_bang):
     """The smoothing walk (shooting.smoothing) from (z, p_done) through p_targets, then, with
     opts.bang_bang, the exact bang-bang solve from its end by make_bang_bang() (a leg's or a
@@ -315,7 +299,8 @@ def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: RouteOptions,
     """
     if not opts.bang_bang:
         z, p_done = smoothing.continue_smoothing(step, z, p_done, p_targets,
-                                                 opts.min_step_ratio, on_step)
+                                                 opts.min_step_ratio, on_step,
+                                                 regrow=opts.regrow)
         return z, p_done, None
 
     def solve_bang_bang(zs):
@@ -325,7 +310,7 @@ def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: RouteOptions,
 
     bang, z, p_done = smoothing.walk_to_bang_bang(
         step, z, p_done, p_targets, opts.min_step_ratio, solve_bang_bang, on_step,
-        converged=lambda tried: tried[1].converged)
+        opts.regrow, opts.bang_bang_from, converged=lambda tried: tried[1].converged)
     return z, p_done, bang
 
 
@@ -333,13 +318,13 @@ def _mass(shooter: Shooter, res: ShootResult) -> float:
     return float(res.propagation.y[6] * shooter.problem.m0_kg) if res.propagation else np.nan
 
 
-def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z0=None,
+def solve_leg(problem: LegProblem, opts: TwoBodyRouteOptions = TwoBodyRouteOptions(), energy_z0=None,
               fuel_z0=None, p_start: float | None = None, on_stage=None) -> LegSolution:
     """Energy -> start search -> smoothing continuation -> bang-bang for one leg.
 
     energy_z0: energy costates to start from (default zeros). fuel_z0: a fuel start (7) that
     skips the energy stage and the start search (warm start along a family); with p_start
-    the smoothing continuation resumes there (p_start, 2 p_start, .. 2^k_max) before the
+    the smoothing continuation resumes there (p_start, 2 p_start, .. p_max) before the
     bang-bang solve, otherwise the bang-bang solve starts from fuel_z0 directly.
     on_stage(StageRecord) is called after every stage (progress publishing).
 
@@ -372,7 +357,7 @@ def solve_leg(problem: LegProblem, opts: RouteOptions = RouteOptions(), energy_z
             on_stage(rec)
 
     energy_z, energy_mf = None, None
-    p_list = [2.0 ** k for k in range(1, opts.k_max + 1)]
+    p_list = smoothing.doubling(1.0, opts.p_max)
     if fuel_z0 is None:
         t = time.perf_counter()
         e = energy_solve(problem, energy_z0, opts.ftol)

@@ -36,7 +36,7 @@ from orbit_opt.interplanetary import segments
 from orbit_opt.interplanetary.chain_route import ChainSolution, solve_chain
 from orbit_opt.interplanetary.chain_shooting import ChainNode, ChainProblem, MultiShooter
 from orbit_opt.interplanetary.guess import interpolate_states
-from orbit_opt.interplanetary.leg_route import RouteOptions
+from orbit_opt.interplanetary.leg_route import TwoBodyRouteOptions
 from orbit_opt.interplanetary.problem import InterplanetaryProblem
 from orbit_opt.shooting import family_nlp
 from orbit_opt.shooting.tracking import track_line
@@ -226,7 +226,7 @@ def free_point_guesses(pb: InterplanetaryProblem, cp: ChainProblem,
     return out
 
 
-def solve_at(pb: InterplanetaryProblem, chi, opts: RouteOptions = RouteOptions(),
+def solve_at(pb: InterplanetaryProblem, chi, opts: TwoBodyRouteOptions = TwoBodyRouteOptions(),
              energy_init: str | None = None, revolutions: int | None = None, **kw) -> ChainSolution:
     """The full route at fixed chi. energy_init default: target homotopy for departure ->
     free points -> final chains (multi-revolution safe), leg-wise otherwise.
@@ -237,8 +237,8 @@ def solve_at(pb: InterplanetaryProblem, chi, opts: RouteOptions = RouteOptions()
         The chain.
     chi : array (n,)
         The parametric vector, in chi_names order.
-    opts : RouteOptions, optional
-        The route's settings (smoothing law, k_max, starts).
+    opts : TwoBodyRouteOptions, optional
+        The route's settings (smoothing law, p_max, starts).
     energy_init : str, optional
         "target_homotopy" or "legwise" (free-point guesses from free_point_guesses).
     revolutions : int, optional
@@ -351,7 +351,7 @@ DIRECTION_WALK_HALVINGS = 4   # direction_check's retry: rotation steps down to 
 
 
 def direction_check(pb: InterplanetaryProblem, chi, sol: ChainSolution, angle: float = 0.005,
-                    opts: RouteOptions = RouteOptions()) -> list:
+                    opts: TwoBodyRouteOptions = TwoBodyRouteOptions()) -> list:
     """m_f with the departure v_inf direction frozen at u rotated by +-angle [rad] about two
     axes normal to u (warm-started re-solves): all below sol.m_f_kg means the transversality
     direction found is a local maximum over the sphere (second-order check).
@@ -373,7 +373,7 @@ def direction_check(pb: InterplanetaryProblem, chi, sol: ChainSolution, angle: f
         A converged bang-bang solution at chi.
     angle : float, optional
         The rotation [rad] (default 5 mrad).
-    opts : RouteOptions, optional
+    opts : TwoBodyRouteOptions, optional
         Not used.
 
     Returns
@@ -510,7 +510,7 @@ class ChainEvaluator:
     ----------
     pb : InterplanetaryProblem
         The chain.
-    opts : RouteOptions, optional
+    opts : TwoBodyRouteOptions, optional
         The route's settings.
     revolutions : int, optional
         Revolutions of the cold route's guesses.
@@ -522,7 +522,7 @@ class ChainEvaluator:
         Run the full route where the tracking fails.
     """
 
-    def __init__(self, pb: InterplanetaryProblem, opts: RouteOptions = RouteOptions(),
+    def __init__(self, pb: InterplanetaryProblem, opts: TwoBodyRouteOptions = TwoBodyRouteOptions(),
                  revolutions: int | None = None, path_steps: int = 4,
                  max_segment_days: float | None = MAX_SEGMENT_DAYS, cold_restart: bool = False):
         self.pb, self.opts, self.revolutions = pb, opts, revolutions
@@ -542,7 +542,7 @@ class ChainEvaluator:
         cp, index = self._chain(chi)
         s = solve_chain(cp, None, self.opts, fuel_z0=z0)
         if not s.converged:
-            s = solve_chain(cp, None, self.opts, fuel_z0=z0, p_start=2.0 ** self.opts.k_max)
+            s = solve_chain(cp, None, self.opts, fuel_z0=z0, p_start=self.opts.p_max)
         return segments.merged(s, index) if s.converged and s.law == "bang_bang" else None
 
     def lift(self, chi, sol: ChainSolution) -> ChainSolution | None:
@@ -813,7 +813,7 @@ RP_SCALE_KM = 1000.0     # r_p enters SLSQP in 1000 km (days stay days): compara
 NoConvergedPoint = family_nlp.NoConvergedPoint
 
 
-def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(),
+def optimise(pb: InterplanetaryProblem, chi0, opts: TwoBodyRouteOptions = TwoBodyRouteOptions(),
              evaluator: ChainEvaluator | None = None, maxiter: int = 40,
              fd: bool = False, max_wall_s: float | None = None,
              free: list | None = None) -> ChainOptimum:
@@ -832,7 +832,7 @@ def optimise(pb: InterplanetaryProblem, chi0, opts: RouteOptions = RouteOptions(
         The chain (its max_mission_days becomes a linear constraint).
     chi0 : array (n,)
         The start, in chi_names order.
-    opts : RouteOptions, optional
+    opts : TwoBodyRouteOptions, optional
         The route's settings (for a new evaluator).
     evaluator : ChainEvaluator, optional
         One that already tracks a family at chi0.

@@ -45,7 +45,7 @@ def body_known(name: str) -> bool:
     bool
         False for a non-string too.
     """
-    return isinstance(name, str) and (name.lower() in de421._BODIES or small_bodies.known(name))
+    return isinstance(name, str) and (name.lower() in de421.BODIES or small_bodies.known(name))
 
 
 def _positive(name, v):
@@ -106,7 +106,7 @@ class Node:
                 raise ProblemError(f"node.body must be None for a free point, got {self.body!r}")
         elif not body_known(self.body):
             raise ProblemError(f"node.body {self.body!r} is unknown (DE421: "
-                               f"{sorted(de421._BODIES)}; small bodies: small_bodies.json)")
+                               f"{sorted(de421.BODIES)}; small bodies: small_bodies.json)")
         v = self.vinf_km_s
         if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
             raise ProblemError(f"node.vinf_km_s must be a finite number >= 0, got {v!r}")

@@ -13,7 +13,7 @@ import numpy as np
 from orbit_opt.interplanetary import multileg, segments
 from orbit_opt.interplanetary.chain_route import ChainSolution, solve_chain
 from orbit_opt.interplanetary.chain_shooting import MultiShooter
-from orbit_opt.interplanetary.leg_route import RouteOptions
+from orbit_opt.interplanetary.leg_route import TwoBodyRouteOptions
 from orbit_opt.interplanetary.problem import InterplanetaryProblem
 
 
@@ -47,7 +47,7 @@ def unknowns(pb: InterplanetaryProblem, rec: dict, chi) -> np.ndarray:
 
 
 def solution(pb: InterplanetaryProblem, rec: dict, counts,
-             opts: RouteOptions = RouteOptions()) -> tuple:
+             opts: TwoBodyRouteOptions = TwoBodyRouteOptions()) -> tuple:
     """(chi, ChainSolution on the chain cut by counts) from the record; the solution's
     converged flag says whether the Newton check held."""
     chi = record_chi(pb, rec)

@@ -11,15 +11,12 @@ import copy
 import math
 from dataclasses import dataclass, field
 
-import heyoka as hy
 import numpy as np
 
 from orbit_opt.dynamics import cartesian
 from orbit_opt.propagation import cartesian_integrators as integrators
+from orbit_opt.propagation import stepping
 from orbit_opt.propagation.status import Status
-
-_TIME_LIMIT = hy.taylor_outcome.time_limit
-_STEP_LIMIT = hy.taylor_outcome.step_limit
 
 
 @dataclass
@@ -182,18 +179,13 @@ class LegPropagator:
         steps, status = 0, Status.OK
         record = t_grid is not None
         while True:
-            t_seg = ta.time
-            oc, _, _, n, c_out, _ = ta.propagate_until(
-                tf, max_steps=max(1, self.max_steps - steps), c_output=record)
-            steps += n
-            if record:
-                segments.append((t_seg, ta.time, throttle, c_out))
-            if oc == _TIME_LIMIT:
+            ev, steps = stepping.next_event(ta, tf, steps, self.max_steps, record, segments,
+                                            throttle)
+            if ev == stepping.END:
                 break
-            if oc == _STEP_LIMIT:
+            if ev == stepping.BUDGET:
                 status = Status.STEP_BUDGET
                 break
-            ev = -int(oc) - 1
             if ev in (integrators.EV_RHO_UP, integrators.EV_RHO_DOWN):
                 new = 0.0 if ev == integrators.EV_RHO_UP else 1.0
                 if new != throttle:
@@ -237,9 +229,9 @@ class LegPropagator:
             yg = yg_all[keep]
         y = np.array(ta.state)
         status = Status.OK
-        if oc == _STEP_LIMIT:
+        if oc == stepping.STEP_LIMIT:
             status = Status.STEP_BUDGET
-        elif oc != _TIME_LIMIT or not np.all(np.isfinite(y)):
+        elif oc != stepping.TIME_LIMIT or not np.all(np.isfinite(y)):
             status = Status.NON_FINITE
         out = Propagation(status, y)
         if t_grid is not None and yg is not None:

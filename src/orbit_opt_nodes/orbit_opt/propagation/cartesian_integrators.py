@@ -1,7 +1,7 @@
 """Compiled heyoka objects for the Cartesian indirect system, one per (gravity, law, tol).
 
 Built lazily, cached in-process with lru_cache and across processes by heyoka's disk cache
-(jit._enable_disk_cache). Integrators are templates: copy.copy one per user/thread.
+(propagation.cache). Integrators are templates: copy.copy one per user/thread.
 Shooting Jacobians are finite differences of these (non-variational) integrators: a 14-variable
 propagation takes ~2 ms, so 11 of them cost less than one propagation of the 154-equation
 variational system (~40 ms in compact mode, ~100 s to compile otherwise), and the bang-bang
@@ -15,7 +15,7 @@ import heyoka as hy
 import numpy as np
 
 from orbit_opt.dynamics import cartesian
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation.cache import enable_disk_cache
 
 N_VAR = 14
 EV_RHO_UP, EV_RHO_DOWN = 0, 1   # bang-bang event order (outcome -(index + 1))
@@ -30,7 +30,7 @@ def n_pars(exprs) -> int:
 @lru_cache(maxsize=None)
 def integrator(gravity: str, law: str, tol: float):
     """Template taylor_adaptive for (gravity, law, tol); bang-bang has rho events."""
-    jit._enable_disk_cache()
+    enable_disk_cache()
     s = cartesian.system(gravity, law)
     events = []
     if law == "bang_bang":
@@ -56,7 +56,7 @@ class _CFunc:
 @lru_cache(maxsize=None)
 def diagnostics(gravity: str, law: str) -> _CFunc:
     """[H, rho, u] over the 14 variables (for bang-bang, u = par[PAR_THROTTLE])."""
-    jit._enable_disk_cache()
+    enable_disk_cache()
     s = cartesian.system(gravity, law)
     return _CFunc([s.hamiltonian, s.switching_function, s.throttle], s.variables)
 
@@ -64,6 +64,6 @@ def diagnostics(gravity: str, law: str) -> _CFunc:
 @lru_cache(maxsize=None)
 def rhs(gravity: str, law: str) -> _CFunc:
     """The 14 right-hand sides (cross checks, finite differences of H)."""
-    jit._enable_disk_cache()
+    enable_disk_cache()
     s = cartesian.system(gravity, law)
     return _CFunc(s.rhs, s.variables)

@@ -12,15 +12,11 @@ import copy
 import math
 from dataclasses import dataclass, field
 
-import heyoka as hy
 import numpy as np
 
 from orbit_opt.dynamics.equinoctial import PAR_C, PAR_THROTTLE, PAR_U_MAX
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation import equinoctial_integrators, stepping
 from orbit_opt.propagation.status import Status
-
-_TIME_LIMIT = hy.taylor_outcome.time_limit
-_STEP_LIMIT = hy.taylor_outcome.step_limit
 
 
 @dataclass
@@ -111,10 +107,11 @@ class MEEPropagator:
     def __init__(self, u_max: float, c: float, tol: float, guards: GuardSettings = GuardSettings()):
         self.guards = guards
         self.tol = tol
-        self._ta = copy.copy(jit.mee_integrator(tol, guards.mass_floor, guards.p_floor))
+        self._ta = copy.copy(equinoctial_integrators.mee_integrator(tol, guards.mass_floor,
+                                                                    guards.p_floor))
         self._ta.pars[PAR_U_MAX] = u_max
         self._ta.pars[PAR_C] = c
-        self._diag = jit.mee_diagnostics()
+        self._diag = equinoctial_integrators.mee_diagnostics()
         self.u_max = u_max
         self.c = c
 
@@ -195,20 +192,14 @@ class MEEPropagator:
         steps = 0
         status = Status.OK
         while True:
-            t_seg = ta.time
-            oc, _, _, n, c_out, _ = ta.propagate_until(
-                tf, max_steps=max(1, g.max_steps - steps), c_output=record)
-            steps += n
-            if record:
-                segments.append((t_seg, ta.time, throttle, c_out))
-            if oc == _TIME_LIMIT:
+            ev, steps = stepping.next_event(ta, tf, steps, g.max_steps, record, segments, throttle)
+            if ev == stepping.END:
                 break
-            if oc == _STEP_LIMIT:
+            if ev == stepping.BUDGET:
                 status = Status.STEP_BUDGET
                 break
-            ev = -int(oc) - 1
-            if ev in (jit.EV_SWITCH_ON, jit.EV_SWITCH_OFF):
-                new = 1.0 if ev == jit.EV_SWITCH_ON else 0.0
+            if ev in (equinoctial_integrators.EV_SWITCH_ON, equinoctial_integrators.EV_SWITCH_OFF):
+                new = 1.0 if ev == equinoctial_integrators.EV_SWITCH_ON else 0.0
                 if new != throttle:
                     arcs[-1].t_end = ta.time
                     arcs.append(Arc(new > 0, ta.time, ta.time))
@@ -218,9 +209,9 @@ class MEEPropagator:
                         status = Status.TOO_MANY_SWITCHES
                         break
                 continue
-            if ev == jit.EV_MASS_FLOOR:
+            if ev == equinoctial_integrators.EV_MASS_FLOOR:
                 status = Status.MASS_FLOOR
-            elif ev == jit.EV_P_FLOOR:
+            elif ev == equinoctial_integrators.EV_P_FLOOR:
                 status = Status.P_FLOOR
             else:
                 status = Status.NON_FINITE

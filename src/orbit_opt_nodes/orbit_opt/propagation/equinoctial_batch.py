@@ -59,7 +59,8 @@ import numpy as np
 
 from orbit_opt.dynamics import equinoctial as mee_indirect
 from orbit_opt.dynamics.equinoctial import PAR_C, PAR_THROTTLE, PAR_U_MAX
-from orbit_opt.propagation import equinoctial_integrators as jit
+from orbit_opt.propagation import equinoctial_integrators
+from orbit_opt.propagation.cache import enable_disk_cache
 from orbit_opt.propagation.equinoctial import Arc, GuardSettings, PropagationResult, Status
 
 PAR_T_STOP = 3          # batch integrator only: t_f of the lane's row (end-of-transfer event)
@@ -80,8 +81,9 @@ def default_batch_size() -> int:
 @lru_cache(maxsize=None)
 def mee_batch_integrator(tol: float, mass_floor: float, p_floor: float, batch_size: int,
                          stop_event: bool = True):
-    """Template batch integrator; events in jit.mee_integrator's order (+ the t_f event)."""
-    jit._enable_disk_cache()
+    """Template batch integrator; events in equinoctial_integrators.mee_integrator's order
+    (+ the t_f event)."""
+    enable_disk_cache()
     s = mee_indirect.system()
     neg, pos = hy.event_direction.negative, hy.event_direction.positive
     events = [
@@ -124,7 +126,7 @@ class MEEBatchPropagator:
                                                   self.batch_size, stop_event))
         self._ta.pars[PAR_U_MAX, :] = u_max
         self._ta.pars[PAR_C, :] = c
-        self._diag = jit.mee_diagnostics()
+        self._diag = equinoctial_integrators.mee_diagnostics()
         self.u_max = u_max
         self.c = c
         # counters (cumulative): propagate_until calls, batch iterations, lane steps taken
@@ -222,8 +224,9 @@ class MEEBatchPropagator:
                     status = Status.NON_FINITE
                 else:
                     ev = -oc - 1
-                    if ev == jit.EV_SWITCH_ON or ev == jit.EV_SWITCH_OFF:
-                        new = 1.0 if ev == jit.EV_SWITCH_ON else 0.0
+                    if ev in (equinoctial_integrators.EV_SWITCH_ON,
+                              equinoctial_integrators.EV_SWITCH_OFF):
+                        new = 1.0 if ev == equinoctial_integrators.EV_SWITCH_ON else 0.0
                         if new != ln.throttle:
                             ln.arcs[-1].t_end = t
                             ln.arcs.append(Arc(new > 0, t, t))
@@ -235,9 +238,9 @@ class MEEBatchPropagator:
                             continue
                     elif ev == EV_T_STOP:
                         status = Status.OK
-                    elif ev == jit.EV_MASS_FLOOR:
+                    elif ev == equinoctial_integrators.EV_MASS_FLOOR:
                         status = Status.MASS_FLOOR
-                    elif ev == jit.EV_P_FLOOR:
+                    elif ev == equinoctial_integrators.EV_P_FLOOR:
                         status = Status.P_FLOOR
                     else:
                         status = Status.NON_FINITE

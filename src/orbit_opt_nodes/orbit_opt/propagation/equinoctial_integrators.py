@@ -5,30 +5,12 @@ later process's build down to ~0.2 s.
 """
 from __future__ import annotations
 
-import os
 from functools import lru_cache
 
 import heyoka as hy
 
 from orbit_opt.dynamics import equinoctial as mee_indirect
-
-_CACHE_READY = False
-
-
-def _enable_disk_cache() -> None:
-    global _CACHE_READY
-    if _CACHE_READY:
-        return
-    path = os.environ.get("ORBIT_OPT_JIT_CACHE",
-                          os.path.join(os.path.expanduser("~"), ".cache", "orbit_opt", "heyoka"))
-    try:
-        os.makedirs(path, exist_ok=True)
-        hy.llvm_state.set_diskcache_path(path)
-        hy.llvm_state.set_diskcache_enabled(True)
-    except Exception:   # a read-only home must not stop the numerics
-        pass
-    _CACHE_READY = True
-
+from orbit_opt.propagation.cache import enable_disk_cache
 
 # Event order in every integrator: these indices come back as outcome -(index + 1).
 EV_SWITCH_ON, EV_SWITCH_OFF, EV_MASS_FLOOR, EV_P_FLOOR = range(4)
@@ -37,7 +19,7 @@ EV_SWITCH_ON, EV_SWITCH_OFF, EV_MASS_FLOOR, EV_P_FLOOR = range(4)
 @lru_cache(maxsize=None)
 def mee_integrator(tol: float, mass_floor: float, p_floor: float):
     """Template integrator for the MEE indirect system; copy it (copy.copy) per user."""
-    _enable_disk_cache()
+    enable_disk_cache()
     s = mee_indirect.system()
     events = [
         hy.t_event(s.switching_function, direction=hy.event_direction.positive),
@@ -52,7 +34,7 @@ def mee_integrator(tol: float, mass_floor: float, p_floor: float):
 @lru_cache(maxsize=None)
 def mee_diagnostics():
     """cfunc of [H, S, H0, btl_r, btl_t, btl_h] over vars x1..x7, l1..l7."""
-    _enable_disk_cache()
+    enable_disk_cache()
     s = mee_indirect.system()
     return hy.cfunc([s.hamiltonian, s.switching_function, s.h0] + s.b_t_lambda,
                     s.x + s.lam)
@@ -61,7 +43,7 @@ def mee_diagnostics():
 @lru_cache(maxsize=None)
 def mee_rhs_cfunc():
     """cfunc of the 14 right-hand sides (for finite-difference and cross checks)."""
-    _enable_disk_cache()
+    enable_disk_cache()
     s = mee_indirect.system()
     return hy.cfunc(s.rhs, s.x + s.lam)
 
@@ -70,7 +52,7 @@ def mee_rhs_cfunc():
 def mee_integrator_scheduled(tol: float, mass_floor: float, p_floor: float):
     """Like mee_integrator, without the switching events: for a throttle schedule given in
     advance (structured shooting). Guard events keep their indices 0 (mass) and 1 (p)."""
-    _enable_disk_cache()
+    enable_disk_cache()
     s = mee_indirect.system()
     events = [
         hy.t_event(s.x[6] - mass_floor, direction=hy.event_direction.negative),

@@ -22,8 +22,47 @@ shared by every shooter (two-body leg, two-body chain, CR3BP leg).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class RouteOptions:
+    """The settings every dynamics' route shares, from the energy solution to bang-bang
+    (fuel_starts, first_converged, continue_smoothing, walk_to_bang_bang). Each dynamics
+    extends it with its own (interplanetary.leg_route.TwoBodyRouteOptions,
+    cr3bp.leg.CR3BPRouteOptions) and sets its defaults.
+
+    Parameters
+    ----------
+    lambda_m0_values : tuple of float, optional
+        lambda_m(t0) values of the fuel starts.
+    scale_factors : tuple of float, optional
+        Factors of k0 = (1 - lambda_m0) / (c T_max) of the fuel starts.
+    newton_tries : int, optional
+        Best-ranked fuel starts tried.
+    p_max : float, optional
+        Last p of the smoothing continuation (eq. 30): the walk's targets are 2, 4, ... p_max
+        (doubling from p = 1).
+    min_step_ratio : float, optional
+        Refinement floor on p_try / p_done.
+    regrow : float or None, optional
+        Step control after a refinement (continue_smoothing; None: back to the target).
+    bang_bang_from : float, optional
+        Lowest target p from which the bang-bang problem is tried during the walk (inf: only
+        from the walk's end).
+    ftol : float, optional
+        The shooters' residual tolerance.
+    """
+    lambda_m0_values: tuple = (0.5, 0.2, 0.8, 0.1, 0.9)
+    scale_factors: tuple = (1.0, 0.5, 2.0, 0.25, 4.0)
+    newton_tries: int = 4
+    p_max: float = 1024.0
+    min_step_ratio: float = 1.02
+    regrow: float | None = None
+    bang_bang_from: float = math.inf
+    ftol: float = 1e-10
 
 
 def fuel_starts(make_start, residual_norm, lambda_m0_values, scale_factors, c: float,
