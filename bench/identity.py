@@ -7,7 +7,14 @@ Prints, per item, a SHA-256 of every float it produces (as float.hex) plus a hea
   pipeline/<dynamics> one short request of each dynamics through the strategy (LocalPipeline)
   batch/mee           200 random rows through the scalar and SIMD evaluators (bench/evaluator_batch)
 
-    python bench/identity.py [--skip-pipeline] [--out FILE] [--compare FILE]
+    python bench/identity.py [--skip-pipeline] [--deep] [--out FILE] [--compare FILE]
+
+  --deep              three longer requests: L1 -> L2 with 6 NLP rounds, Earth-Mars with a
+                      12-iteration NLP, paper 000 by method=continuation (about 4 min)
+
+It runs against either layout (the imports fall back to the one before the house move), so
+`PYTHONPATH=<old tree>/src/orbit_opt_nodes python bench/identity.py --out before.json` in a
+checkout of the old commit, then `--compare before.json` here, checks a refactor end to end.
 
 The last line is one JSON object {item: {"sha": ..., "headline": ...}}; with --compare the
 items that differ from FILE's are listed and the exit status is 1 if any does.
@@ -21,18 +28,29 @@ import sys
 
 import numpy as np
 
-from orbit_opt.equinoctial import store as equinoctial_store
-from orbit_opt import catalogue
-from orbit_opt.equinoctial.cost import TransferEvaluator
-from orbit_opt.cr3bp.leg import LegSolver
-from orbit_opt.interplanetary import multileg, resume, store as solution_io
-from orbit_opt.interplanetary.cases import by_name
-from orbit_opt.verify.interplanetary import check_record
-from orbit_opt import solutions
-from orbit_opt.cr3bp.definition import from_definition
-from orbit_opt.registry import any_problem_from_dict
-from orbit_opt.problem import apply_overrides
+from orbit_opt import catalogue, solutions
 from orbit_opt.strategies import solve_local
+
+try:        # the layout since the house move
+    from orbit_opt.cr3bp.definition import from_definition
+    from orbit_opt.cr3bp.leg import LegSolver
+    from orbit_opt.equinoctial import store as equinoctial_store
+    from orbit_opt.equinoctial.cost import TransferEvaluator
+    from orbit_opt.interplanetary import multileg, resume
+    from orbit_opt.interplanetary import store as solution_io
+    from orbit_opt.interplanetary.cases import by_name
+    from orbit_opt.problem import apply_overrides
+    from orbit_opt.registry import any_problem_from_dict
+    from orbit_opt.verify.interplanetary import check_record
+except ImportError:   # the layout before it (1031a0b): this script compares the two trees
+    from orbit_opt import solutions as equinoctial_store
+    from orbit_opt.cost import TransferEvaluator
+    from orbit_opt.cr3bp.leg import LegSolver
+    from orbit_opt.cr3bp.problems import from_definition
+    from orbit_opt.interplanetary import multileg, resume, solution_io
+    from orbit_opt.interplanetary.catalogue import by_name
+    from orbit_opt.interplanetary.check import check_record
+    from orbit_opt.problems import any_problem_from_dict, apply_overrides
 
 
 def _floats(obj, out):
@@ -116,9 +134,26 @@ PIPELINE = {
 }
 
 
-def pipeline_items() -> dict:
+DEEP = {
+    "cr3bp_rounds": ("paper001-l1halo-l2halo", ["definition.tof_days=[12.0, 15.0]",
+                                                "definition.tau_h1_bounds=[0.2, 0.5]",
+                                                "definition.tau_h2_bounds=[1.3, 1.7]",
+                                                "search.population=8", "search.generations=2",
+                                                "search.energy_starts=4", "search.nlp_rounds=6",
+                                                "search.nlp_iterations=15",
+                                                "search.candidates=2", "search.seed=3"]),
+    "two_body_nlp": ("paper001-earth-mars", ["search.population=8", "search.generations=3",
+                                             "search.candidates=2", "search.nlp_iterations=12"]),
+    "mee_continuation": ("paper000-global", ["method=continuation",
+                                             "continuation.multistart_samples=100",
+                                             "continuation.multistart_solves=6",
+                                             "continuation.starts=1"]),
+}
+
+
+def pipeline_items(cases=PIPELINE, prefix="pipeline") -> dict:
     out = {}
-    for dyn, (name, sets) in PIPELINE.items():
+    for dyn, (name, sets) in cases.items():
         d = apply_overrides(catalogue.builtin(name).to_dict(), sets)
         o = solve_local(any_problem_from_dict(d))
         body = {"status": o.status, "chi": o.chi, "record": o.record,
@@ -129,7 +164,7 @@ def pipeline_items() -> dict:
         head = (f"{o.status} m_f {o.record['m_f_kg']:.9f}" if o.record else
                 f"{o.status} x7f {o.evaluation.x7f:.12f}" if o.evaluation is not None
                 else o.status)
-        out[f"pipeline/{dyn}"] = {"sha": _sha(body), "headline": head}
+        out[f"{prefix}/{dyn}"] = {"sha": _sha(body), "headline": head}
     return out
 
 
@@ -148,6 +183,7 @@ def batch_items() -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--skip-pipeline", action="store_true")
+    ap.add_argument("--deep", action="store_true")
     ap.add_argument("--out")
     ap.add_argument("--compare")
     a = ap.parse_args(argv)
@@ -156,6 +192,8 @@ def main(argv=None) -> int:
     items.update(batch_items())
     if not a.skip_pipeline:
         items.update(pipeline_items())
+    if a.deep:
+        items.update(pipeline_items(DEEP, "deep"))
     for k, v in items.items():
         print(f"{k:48s} {v['sha']}  {v['headline']}", file=sys.stderr)
     status = 0
