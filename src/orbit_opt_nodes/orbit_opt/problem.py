@@ -225,7 +225,8 @@ def envelope_from_dict(cls, settings_cls, data, validate):
     settings_cls : type
         Its SearchSettings subclass; an absent "search" gives its defaults.
     data : dict
-        The problem as plain data.
+        The problem as plain data: name, definition and optionally description, method,
+        search, dynamics.
     validate : callable
         validate(problem) -> None, raising ProblemError on any invalid field.
 
@@ -304,13 +305,8 @@ class DefinitionProblem:
     method: str = "auto"
 
     def to_dict(self) -> dict:
-        """The problem as plain data (envelope_from_dict's input).
-
-        Returns
-        -------
-        dict
-            Every field, search as a dict.
-        """
+        """The problem as plain data (envelope_from_dict's input): a dict of every field, search
+        as a dict."""
         return asdict(self)
 
     def to_json(self) -> str:

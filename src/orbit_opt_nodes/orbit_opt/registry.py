@@ -142,10 +142,8 @@ def rows_full(kind: str, problem, rows: np.ndarray) -> RowResult:
 
     Parameters
     ----------
-    kind : str
-        A row kind, a key of ROW_KINDS.
-    problem : Problem | TwoBodyProblem | CR3BPProblem
-        The problem the rows belong to.
+    kind, problem
+        As in `row_columns`.
     rows : array (n, k) or (n * k,)
         The rows, in the kind's column order (k = row_columns(kind, problem)); a flat array is
         reshaped to k columns.
@@ -168,24 +166,12 @@ def rows_full(kind: str, problem, rows: np.ndarray) -> RowResult:
 def rows(kind: str, problem, rows: np.ndarray) -> np.ndarray:
     """Run a batch of rows of `kind` on the problem: only the outputs (rows_full(...).values).
 
-    Parameters
-    ----------
-    kind : str
-        A row kind, a key of ROW_KINDS.
-    problem : Problem | TwoBodyProblem | CR3BPProblem
-        The problem the rows belong to.
-    rows : array (n, k) or (n * k,)
-        The rows, in the kind's column order (k = row_columns(kind, problem)).
+    Parameters and Raises as in `rows_full`.
 
     Returns
     -------
     array (n, m)
         The kind's m outputs per row.
-
-    Raises
-    ------
-    ProblemError
-        For an unknown kind or one of another dynamics.
     """
     return rows_full(kind, problem, rows).values
 
@@ -198,7 +184,7 @@ def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobR
     kind : str
         A job kind, a key of JOB_KINDS.
     problem : Problem | TwoBodyProblem | CR3BPProblem
-        The problem the job belongs to; its dynamics must be the kind's.
+        As in `row_columns`.
     params : array (n,)
         The job's parameters (n = JobKind.parameters, evaluated on the problem if it is a
         function), all finite; for a route job, chi in its chi_names order (plus warm values).

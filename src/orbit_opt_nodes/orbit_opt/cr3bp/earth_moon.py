@@ -119,48 +119,15 @@ class SystemConstants:
         return sc.isp_s * sc.g0_m_s2 / 1000.0 / self.speed_km_s
 
     def days_to_tu(self, days: float) -> float:
-        """Days -> TU.
-
-        Parameters
-        ----------
-        days : float
-            A duration [d].
-
-        Returns
-        -------
-        float
-            The same duration [TU].
-        """
+        """Days -> TU: a duration `days` [d] as a float [TU]."""
         return days * DAY_S / self.time_s
 
     def tu_to_days(self, tu: float) -> float:
-        """TU -> days.
-
-        Parameters
-        ----------
-        tu : float
-            A duration [TU].
-
-        Returns
-        -------
-        float
-            The same duration [d].
-        """
+        """TU -> days: a duration `tu` [TU] as a float [d]."""
         return tu * self.time_s / DAY_S
 
     def km_to_lu(self, km: float) -> float:
-        """km -> L.
-
-        Parameters
-        ----------
-        km : float
-            A length [km].
-
-        Returns
-        -------
-        float
-            The same length [L].
-        """
+        """km -> L: a length `km` [km] as a float [L]."""
         return km / self.length_km
 
     def libration_point(self, name: str) -> np.ndarray:

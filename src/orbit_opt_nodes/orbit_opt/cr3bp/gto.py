@@ -142,8 +142,8 @@ KICK_FD_STEPS = (1e-8, 1e-6, 1e-6)      # central-difference steps: dv0 [L/TU], 
 class GtoToHaloProblem(CurveToHaloChi):
     """Section 5.5.2: GTO -> tangential spiral -> fuel-optimal leg -> halo (module docstring).
 
-    chi = (tof [TU], tau_s [TU], tau_h [TU]) [+ (dv0_km_s [km/s], alpha0 [rad], delta0 [rad])
-    with dv0_in_chi].
+    chi (every method's `chi`: array (3,) or (6,), in chi_names order) = (tof [TU], tau_s [TU],
+    tau_h [TU]) [+ (dv0_km_s [km/s], alpha0 [rad], delta0 [rad]) with dv0_in_chi].
 
     Parameters
     ----------
@@ -357,8 +357,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
+            The point (class docstring); only chi[3:6] is read (the kick-in-chi mode).
 
         Returns
         -------
@@ -404,8 +403,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
+            The point (class docstring); its kick, if in chi, is added at the perigee.
 
         Returns
         -------
@@ -468,8 +466,8 @@ class GtoToHaloProblem(CurveToHaloChi):
         Returns
         -------
         array (3,) or (6,)
-            [TOF [TU], tau_s [TU], tau_h [TU]]; with the kick in chi + [dv0 lower km/s, -pi,
-        -pi/2].
+            [TOF [TU], tau_s [TU], tau_h [TU]]; with the kick in chi + [dv0 lower [km/s],
+            -pi, -pi/2].
         """
         b = super().lower()
         if self.chi_kick:
@@ -477,14 +475,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         return b
 
     def upper(self):
-        """Upper bounds of chi, in chi_names order.
-
-        Returns
-        -------
-        array (3,) or (6,)
-            [TOF [TU], tau_s [TU], tau_h [TU]]; with the kick in chi + [dv0 upper km/s, pi,
-        pi/2].
-        """
+        """Upper bounds of chi, as `lower`; the kick's (in chi): dv0 upper [km/s], pi, pi/2."""
         b = super().upper()
         if self.chi_kick:
             b = np.r_[b, self.dv0_bounds_km_s[1], math.pi, math.pi / 2]
@@ -504,8 +495,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
+            The point (class docstring).
 
         Returns
         -------
@@ -530,8 +520,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
+            The point (class docstring); n = len(chi).
 
         Returns
         -------
@@ -564,8 +553,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
+            The point (class docstring); its kick, if in chi, goes in the entry.
 
         Returns
         -------
@@ -627,8 +615,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
+            The point (class docstring); chi[1] = tau_s is the spiral's duration.
 
         Returns
         -------
@@ -649,19 +636,8 @@ class GtoToHaloProblem(CurveToHaloChi):
                     state_end=list(map(float, self.spiral.state(ts)[:6])))
 
     def arrival_record(self, chi):
-        """The record's "arrival" entry at chi (halo_arrival_record at tau_h).
-
-        Parameters
-        ----------
-        chi : array (3,) or (6,)
-            (tof [TU], tau_s [TU], tau_h [TU] [, dv0_km_s [km/s], alpha0 [rad], delta0 [rad]]),
-            in chi_names order.
-
-        Returns
-        -------
-        dict
-            The arrival halo point's record entry.
-        """
+        """The record's "arrival" entry at chi: halo_arrival_record's dict at tau_h = chi[2]
+        (class docstring)."""
         return halo_arrival_record(self.arrival, self.halo2, float(chi[2]))
 
     def spec(self):

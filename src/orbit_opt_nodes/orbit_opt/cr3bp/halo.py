@@ -149,10 +149,8 @@ def richardson_guess(mu: float, point: str, z0: float):
 
     Parameters
     ----------
-    mu : float
-        The CR3BP mass parameter.
-    point : str
-        "L1" or "L2".
+    mu, point
+        As in `richardson_coefficients`.
     z0 : float
         The crossing's z [L], > 0.
 

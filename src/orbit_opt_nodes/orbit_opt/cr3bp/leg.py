@@ -190,10 +190,8 @@ class LegSolver:
 
         Parameters
         ----------
-        law : str
-            "energy", "energy_mass", "fuel_exp", "fuel_atan" or "bang_bang".
-        p : float, optional
-            Smoothing parameter of the fuel laws (eq. 30).
+        law, p
+            As in residual.
 
         Returns
         -------
@@ -217,7 +215,7 @@ class LegSolver:
         Parameters
         ----------
         x0 : array (6,) or (7,)
-            Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
+            As in residual.
         z : array (6,) or (7,)
             lambda(t0); without lambda_m (energy) it is 0.
 
@@ -239,7 +237,7 @@ class LegSolver:
         Parameters
         ----------
         law : str
-            "energy", "energy_mass", "fuel_exp", "fuel_atan" or "bang_bang".
+            As in residual.
 
         Returns
         -------
@@ -253,16 +251,10 @@ class LegSolver:
 
         Parameters
         ----------
-        x0 : array (6,) or (7,)
-            Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
-        tof : float
-            Time of flight [TU].
+        x0, tof, law, p
+            As in residual.
         z : array
             Unknowns or costates (a longer vector is cut).
-        law : str
-            "energy", "energy_mass", "fuel_exp", "fuel_atan" or "bang_bang".
-        p : float, optional
-            Smoothing parameter of the fuel laws (eq. 30).
 
         Returns
         -------
@@ -276,10 +268,8 @@ class LegSolver:
 
         Parameters
         ----------
-        x0 : array (6,) or (7,)
-            Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
-        tof : float
-            Time of flight [TU].
+        x0, tof
+            As in residual.
         z_energy : array (6,)
             The energy solution's lambda(t0).
         k : float
@@ -299,16 +289,10 @@ class LegSolver:
 
         Parameters
         ----------
-        x0 : array (6,) or (7,)
-            Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
+        x0, tof, law, p
+            As in residual.
         z : array (6,) or (7,)
             lambda(t0).
-        tof : float
-            Time of flight [TU].
-        law : str
-            "energy", "energy_mass", "fuel_exp", "fuel_atan" or "bang_bang".
-        p : float, optional
-            Smoothing parameter of the fuel laws (eq. 30).
         t_grid : array, optional
             Sample times [TU].
 
@@ -442,10 +426,8 @@ class LegSolver:
         ----------
         y : array (14,)
             [r, v, m, lambda].
-        law : str
-            "energy", "energy_mass", "fuel_exp", "fuel_atan" or "bang_bang".
-        p : float, optional
-            Smoothing parameter of the fuel laws (eq. 30).
+        law, p
+            As in residual.
 
         Returns
         -------
@@ -460,12 +442,10 @@ class LegSolver:
 
         Parameters
         ----------
-        x0 : array (6,) or (7,)
-            Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
+        x0, tof
+            As in residual.
         z : array (6,)
-            The energy solution's lambda(t0).
-        tof : float
-            Time of flight [TU].
+            lambda(t0) of the energy solution flown.
 
         Returns
         -------
@@ -505,7 +485,7 @@ class LegSolver:
         Parameters
         ----------
         x0 : array (6,) or (7,)
-            Departure [r, v] (m = 1) or [r, v, m] (m in m0 units), synodic, nondimensional.
+            As in residual.
         n : int
             Number of samples.
         opts : CR3BPRouteOptions
@@ -658,16 +638,12 @@ class LegSolver:
 
         Parameters
         ----------
-        x0, xf, tof
-            As in residual.
-        z : array (7,)
-            The fuel_exp solution at p0.
+        x0, xf, tof, z, stages
+            As in continuation.
         p0 : float or None
-            Its smoothing parameter (None: z solves none).
+            z's smoothing parameter (None: z solves none).
         opts : CR3BPRouteOptions
             hybr_below, max_jump.
-        stages : list, optional
-            Gets ("smooth", p, True, m_f, wall_s) per converged step.
 
         Returns
         -------
@@ -712,12 +688,8 @@ class LegSolver:
 
         Parameters
         ----------
-        x0, xf, tof
-            As in residual.
-        z : array (7,)
-            The fuel_exp solution at p0.
-        p0 : float
-            Its smoothing parameter (eq. 30).
+        x0, xf, tof, z, p0
+            As in continuation.
         opts : CR3BPRouteOptions
             p_max, bang_bang_from and the walk's settings.
         stages : list, optional
@@ -783,7 +755,7 @@ class LegSolver:
         opts : CR3BPRouteOptions, optional
             The route's settings.
         origin : tuple of 3 float, optional
-            The ACT frame's origin (the barycentre; the Earth for geocentric departures).
+            As in act_samples.
         energy_z : array (6,), optional
             An energy solution to start from instead of the multistart.
 

@@ -52,6 +52,9 @@ class Point:
 class ChiEvaluator:
     """m_f(chi) and its gradient for one problem and one law; an archive of converged points.
 
+    The methods' chi : array (n,) is the parametric vector, in the problem's chi_names order
+    (TU, rad, km/s); res : LegResult, the converged leg at chi.
+
     Parameters
     ----------
     problem : HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
@@ -106,7 +109,7 @@ class ChiEvaluator:
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+            The point to wrap (class docstring).
 
         Returns
         -------
@@ -127,7 +130,7 @@ class ChiEvaluator:
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+            The query point (class docstring).
 
         Returns
         -------
@@ -145,10 +148,8 @@ class ChiEvaluator:
 
         Parameters
         ----------
-        chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
-        res : LegResult
-            The converged leg at chi.
+        chi, res
+            The point and its leg (class docstring).
 
         Returns
         -------
@@ -232,7 +233,7 @@ class ChiEvaluator:
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+            The target (class docstring).
         start : Point, optional
             A converged point to walk from.
         max_halvings : int, optional
@@ -273,10 +274,8 @@ class ChiEvaluator:
 
         Parameters
         ----------
-        chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
-        res : LegResult
-            The converged leg at chi.
+        chi, res
+            Where the gradient is taken, and its leg (class docstring).
         start : Point, optional
             Not used.
 
@@ -296,7 +295,7 @@ class ChiEvaluator:
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
+            Where the gradient is taken (class docstring).
         res : LegResult
             The converged bang-bang leg at chi (z = lambda(t0), y_f, h_f).
 
@@ -317,10 +316,8 @@ class ChiEvaluator:
 
         Parameters
         ----------
-        chi : array (n,)
-            The parametric vector, in the problem's chi_names order (TU, rad, km/s).
-        res : LegResult
-            The converged leg at chi.
+        chi, res
+            Where the differences are centred, and its leg (class docstring).
         rel : float, optional
             Step as a fraction of each component's box width.
 
@@ -456,22 +453,18 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
 
     Parameters
     ----------
-    ev : ChiEvaluator
-        The evaluator.
-    start : Point
-        A converged start.
+    ev, start, ftol
+        As in `optimise`.
     radius : float, optional
         The box half-width, scaled chi.
     rounds : int, optional
         Most rounds.
     maxiter : int, optional
         SLSQP iterations per round.
-    ftol : float, optional
-        SLSQP's ftol (m_f in m0 units).
     min_gain : float, optional
         Smallest gain of a round that continues [m0 units].
     halvings : int, optional
-        Tracking halvings before a point counts as failed.
+        As in `optimise`.
     stop_failed : float or None, optional
         Fraction of failed evaluations that stops.
     limit_gain : float or None, optional

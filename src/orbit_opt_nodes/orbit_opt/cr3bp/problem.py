@@ -5,6 +5,12 @@ one TPBVP: x0(chi) (departure, synodic, nondimensional), x_f(chi) (a point on th
 halo) and the time of flight, with their derivatives for the costate gradients of the NLP.
 TOF is in TU inside chi (bounds given in days, as the paper's tables).
 
+Every problem has chi_names, lower() and upper() (chi's bounds), boundary(chi) -> (x0, x_f,
+TOF [TU]) and boundary_jacobian(chi) (their derivatives by chi), and the record entries of
+cr3bp.store: departure_record(chi), arrival_record(chi) (dicts) and spec() (the "problem"
+entry). Their chi is the parametric vector, array (n,), in the problem's chi_names order
+(TU, rad, km/s).
+
   HaloToHaloProblem      chi = (TOF, tau_h1, tau_h2)                 section 5.5.3, Tables 9-10
   CircularToHaloProblem  chi = (TOF, Omega, i, theta, tau_h)         section 5.5.1, Tables 5-6
                          [+ (dv0_km_s, alpha0, delta0): the optional initial kick, section 5.4.1]
@@ -272,13 +278,7 @@ class CurveToHaloChi(ToHalo):
         return np.array([self.constants.days_to_tu(self.tof_days[0]), dep[0], arr[0]])
 
     def upper(self):
-        """Upper bounds of chi (section 5.4.1).
-
-        Returns
-        -------
-        array (3,)
-            [TOF [TU], tau on the departure curve [TU], tau_h [TU]].
-        """
+        """Upper bounds of chi, as `lower` (section 5.4.1)."""
         dep, arr = (getattr(self, n) for n in self._chi_bounds)
         return np.array([self.constants.days_to_tu(self.tof_days[1]), dep[1], arr[1]])
 
@@ -309,7 +309,7 @@ class CurveToHaloChi(ToHalo):
         Parameters
         ----------
         chi : array (3,)
-            The parametric vector, in chi_names order.
+            The point, as in `boundary`.
 
         Returns
         -------
@@ -341,7 +341,7 @@ class HaloToHaloProblem(CurveToHaloChi):
     name : str, optional
         The problem's name.
     spacecraft : Spacecraft, optional
-        m0 [kg], T_max [N], Isp [s].
+        m0 [kg], T_max [N], Isp [s]; the default in the summary.
     departure, arrival : HaloSpec, optional
         The two halos.
     tof_days : tuple (float, float), optional
@@ -392,7 +392,7 @@ class HaloToHaloProblem(CurveToHaloChi):
         Parameters
         ----------
         chi : array (3,)
-            The parametric vector, in chi_names order.
+            The point (module docstring); chi[1] = tau_h1 is the departure phase.
 
         Returns
         -------
@@ -408,28 +408,13 @@ class HaloToHaloProblem(CurveToHaloChi):
                     tau_h=t1, state=list(map(float, h.state(t1))))
 
     def arrival_record(self, chi):
-        """The record's "arrival" entry at chi (halo_arrival_record at tau_h2).
-
-        Parameters
-        ----------
-        chi : array (3,)
-            The parametric vector, in chi_names order.
-
-        Returns
-        -------
-        dict
-            The arrival halo point's record entry.
-        """
+        """The record's "arrival" entry at chi (module docstring): halo_arrival_record's dict
+        at tau_h2 = chi[2]."""
         return halo_arrival_record(self.arrival, self.halo2, float(chi[2]))
 
     def spec(self):
-        """The record's "problem" entry: name and bounds.
-
-        Returns
-        -------
-        dict
-            name, tof_days [d], tau_h1_bounds and tau_h2_bounds [TU].
-        """
+        """The record's "problem" entry (module docstring): name, tof_days [d], tau_h1_bounds
+        and tau_h2_bounds [TU]."""
         return dict(name=self.name, tof_days=list(self.tof_days),
                     tau_h1_bounds=list(self.tau_h1_bounds),
                     tau_h2_bounds=list(self.tau_h2_bounds))
@@ -531,12 +516,8 @@ def circular_state_jacobian(r0_lu, Omega, inc, theta, mu, *kick, h=1e-6):
 
     Parameters
     ----------
-    r0_lu : float
-        Orbit radius [L].
-    Omega, inc, theta : float
-        Node, inclination, argument of latitude [rad].
-    mu : float
-        The CR3BP mass parameter.
+    r0_lu, Omega, inc, theta, mu : float
+        As in `circular_state` ([L], [rad], the CR3BP mass parameter).
     *kick : float
         (dv0_vu [L/TU], alpha0 [rad], delta0 [rad]), or nothing.
     h : float, optional
@@ -704,18 +685,12 @@ class CircularToHaloProblem(ToHalo):
         Returns
         -------
         array (5,) or (8,)
-            The bounds (with the kick: dv0 lower, -pi, -pi/2 appended).
+            The bounds (with the kick: dv0 lower [km/s], -pi, -pi/2 appended).
         """
         return self._bounds_at(0)
 
     def upper(self):
-        """Upper bounds of chi, in chi_names order (TU, rad, km/s).
-
-        Returns
-        -------
-        array (5,) or (8,)
-            The bounds (with the kick: dv0 upper, pi, pi/2 appended).
-        """
+        """Upper bounds of chi, as `lower` (with the kick: dv0 upper [km/s], pi, pi/2 appended)."""
         return self._bounds_at(1)
 
     def boundary(self, chi):
@@ -724,7 +699,7 @@ class CircularToHaloProblem(ToHalo):
         Parameters
         ----------
         chi : array (5,) or (8,)
-            The parametric vector, in chi_names order.
+            The point, in chi_names order (class docstring).
 
         Returns
         -------
@@ -746,7 +721,7 @@ class CircularToHaloProblem(ToHalo):
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in chi_names order.
+            The point, as in `boundary`.
 
         Returns
         -------
@@ -774,7 +749,7 @@ class CircularToHaloProblem(ToHalo):
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in chi_names order.
+            The point, as in `boundary`; with the kick, chi[5:8] goes in the entry.
 
         Returns
         -------
@@ -800,29 +775,13 @@ class CircularToHaloProblem(ToHalo):
         return rec
 
     def arrival_record(self, chi):
-        """The record's "arrival" entry at chi (halo_arrival_record at tau_h).
-
-        Parameters
-        ----------
-        chi : array (n,)
-            The parametric vector, in chi_names order.
-
-        Returns
-        -------
-        dict
-            The arrival halo point's record entry.
-        """
+        """The record's "arrival" entry at chi (as in `boundary`): halo_arrival_record's dict
+        at tau_h = chi[4]."""
         return halo_arrival_record(self.arrival, self.halo2, float(chi[4]))
 
     def spec(self):
-        """The record's "problem" entry: name, r0 and bounds.
-
-        Returns
-        -------
-        dict
-            name, r0_km, tof_days [d], omega, inc, theta bounds [rad], tau_h_bounds [TU] and,
-            with the kick on, dv0_bounds_km_s.
-        """
+        """The record's "problem" entry (module docstring): name, r0_km, tof_days [d], omega,
+        inc, theta bounds [rad], tau_h_bounds [TU] and, with the kick on, dv0_bounds_km_s."""
         return dict(name=self.name, r0_km=self.r0_km, tof_days=list(self.tof_days),
                     omega_bounds=list(self.omega_bounds), inc_bounds=list(self.inc_bounds),
                     theta_bounds=list(self.theta_bounds), tau_h_bounds=list(self.tau_h_bounds),

@@ -71,10 +71,8 @@ class CR3BPProblem(DefinitionProblem):
         Letters, digits and - _ . only; must equal definition["name"].
     definition : dict
         cr3bp.definition's form (its "type": halo_to_halo, circular_to_halo, gto_to_halo).
-    description : str, optional
-        Free text.
-    method : str, optional
-        "auto" or "multistep" (both the multistep route).
+    description, method : str, optional
+        As in problem.DefinitionProblem (both methods: the multistep route).
     search : CR3BPSearchSettings, optional
         The DE over chi and the route's budget.
     dynamics : str, optional
@@ -93,22 +91,12 @@ class CR3BPProblem(DefinitionProblem):
     def with_overrides(self, overrides: list[str]) -> "CR3BPProblem":
         """Apply "section.key=value" strings (e.g. search.seed=3, definition.tof_days=10,30); a
         definition key left out while off (optional_definition_keys, e.g. the kick) can be set
-        too.
-
-        Parameters
-        ----------
-        overrides : list of str
-            "dotted.key=value" items (problem.apply_overrides).
+        too. overrides and ProblemError as in problem.apply_overrides.
 
         Returns
         -------
         CR3BPProblem
-            A new validated problem.
-
-        Raises
-        ------
-        ProblemError
-            For an unknown key, an unparsable value, or an invalid result.
+            A new problem, validated by cr3bp_from_dict (ProblemError if invalid).
         """
         d = self.to_dict()
         # options a definition leaves out while they are off (e.g. the circular kick) can
@@ -121,22 +109,9 @@ class CR3BPProblem(DefinitionProblem):
 
 
 def cr3bp_from_dict(data: dict) -> CR3BPProblem:
-    """A validated CR3BPProblem from its plain-data dict.
+    """A CR3BPProblem from its plain-data dict, checked by validate_cr3bp.
 
-    Parameters
-    ----------
-    data : dict
-        name, definition and optionally description, method, search, dynamics.
-
-    Returns
-    -------
-    CR3BPProblem
-        The problem, checked by validate_cr3bp.
-
-    Raises
-    ------
-    ProblemError
-        On any unknown, missing or invalid field; the message names it.
+    Parameters, Returns and Raises as in problem.envelope_from_dict.
     """
     return envelope_from_dict(CR3BPProblem, CR3BPSearchSettings, data, validate_cr3bp)
 

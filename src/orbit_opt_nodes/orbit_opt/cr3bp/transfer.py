@@ -19,7 +19,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import qmc
 
 from orbit_opt.cr3bp import tof_walk
 from orbit_opt.cr3bp.act import act_to_costates
@@ -134,6 +133,7 @@ def global_energy_stage(problem, leg: LegSolver, opts: PipelineOptions):
         m_f (or by the utilisation-penalised key when opts.util_max is set).
     """
     lo, hi = problem.lower(), problem.upper()
+    from scipy.stats import qmc   # lazy: scipy.stats costs ~0.4 s of every node's start
     sob = qmc.Sobol(len(lo), scramble=True, seed=opts.seed)
     pts = lo + sob.random(opts.n_global) * (hi - lo)
     ro = CR3BPRouteOptions(energy_starts=opts.energy_starts, seed=opts.seed,

@@ -1,6 +1,7 @@
 """Auxiliary cost J_mod (paper 000 eq. 31 and the section 5.4 variants) for one individual.
 
-chi = [lambda1_0 .. lambda5_0, lambda7_0, x6_0_rad, tf_s] (costates canonical, tf in s).
+chi = [lambda1_0 .. lambda5_0, lambda7_0, x6_0_rad, tf_s] (costates canonical, tf in s): the
+methods' chi, array (8,) in PARAMETER_NAMES order.
 lambda6_0 = 0 because x6,0 is free (eq. 12). Residual vector, in order: psi for each
 constrained final element (eq. 29), lambda_i,f for each free one (transversality), then the
 Hamiltonian term; J_mod is its Euclidean norm.
@@ -119,7 +120,7 @@ class TransferEvaluator:
         Parameters
         ----------
         chi : array (8,)
-            The parametric vector, in PARAMETER_NAMES order.
+            The point (module docstring).
 
         Returns
         -------
@@ -145,7 +146,7 @@ class TransferEvaluator:
         Parameters
         ----------
         chi : array (8,)
-            The parametric vector, in PARAMETER_NAMES order (tf_s last, [s]).
+            The point (module docstring); tf_s last, [s].
 
         Returns
         -------
@@ -265,22 +266,7 @@ class TransferEvaluator:
         return self._batch_ev.batch(rows)
 
     def batch_scalar(self, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """batch() one row at a time through evaluate().
-
-        Parameters
-        ----------
-        rows : array (n, 8)
-            chi rows, in PARAMETER_NAMES order.
-
-        Returns
-        -------
-        J : array (n,)
-            J_mod per row.
-        R : array (n, n_residuals)
-            Residuals per row.
-        S : array (n,) of int32
-            Status code per row.
-        """
+        """batch() one row at a time through evaluate(); Parameters and Returns as in `batch`."""
         rows = np.atleast_2d(np.asarray(rows, float))
         J = np.empty(len(rows))
         R = np.empty((len(rows), self.n_residuals))

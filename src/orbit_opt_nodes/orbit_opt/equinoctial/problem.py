@@ -273,13 +273,8 @@ class Problem:
         return [float(self.bounds[n][1]) for n in PARAMETER_NAMES]
 
     def to_dict(self) -> dict:
-        """The problem as plain data (problem_from_dict's input).
-
-        Returns
-        -------
-        dict
-            Every field, nested dataclasses as dicts.
-        """
+        """The problem as plain data (problem_from_dict's input): a dict of every field, nested
+        dataclasses as dicts."""
         return asdict(self)
 
     def to_json(self) -> str:
@@ -324,17 +319,13 @@ class Problem:
         Parameters
         ----------
         overrides : list of str
-            "dotted.key=value" items (problem.apply_overrides).
+            Items for problem.apply_overrides (ProblemError there for an unknown key or an
+            unparsable value).
 
         Returns
         -------
         Problem
-            A new validated problem.
-
-        Raises
-        ------
-        ProblemError
-            For an unknown key, an unparsable value, or an invalid result.
+            A new validated problem (problem_from_dict; ProblemError if invalid).
         """
         return problem_from_dict(apply_overrides(self.to_dict(), overrides))
 

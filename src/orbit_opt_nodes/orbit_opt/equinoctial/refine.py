@@ -4,7 +4,8 @@
 2. Shooting: scipy least_squares on the TPBVP conditions (psi = 0, lambda6_f = 0, H_f = 0)
    plus the costate normalisation |[lambda1..5, lambda7]_0| = 1, which removes the scale
    freedom of the costates and makes the system square (8 equations, 8 unknowns).
-Both stages run at the refinement integration tolerance.
+Both stages run at the refinement integration tolerance. chi (and a start chi0) is everywhere
+the parametric vector, array (8,) in PARAMETER_NAMES order (equinoctial.cost).
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ class RefineResult:
     Parameters
     ----------
     chi : array (8,)
-        The refined parametric vector, in PARAMETER_NAMES order.
+        The refined point (module docstring).
     evaluation : Evaluation
         Its evaluation at the refinement tolerance.
     stages : list, optional
@@ -49,7 +50,7 @@ def normalise_costate(chi) -> np.ndarray:
     Parameters
     ----------
     chi : array (8,)
-        The parametric vector, in PARAMETER_NAMES order.
+        The point to normalise (module docstring).
 
     Returns
     -------
@@ -70,10 +71,8 @@ class Refiner:
 
     Parameters
     ----------
-    problem : Problem
-        Paper 000's problem.
-    tol : float, optional
-        heyoka tolerance; default problem.refinement.integration_tolerance.
+    problem, tol
+        As in cost.TransferEvaluator, tol's default problem.refinement.integration_tolerance.
     """
     def __init__(self, problem: Problem, tol: float | None = None):
         self.problem = problem = problem.with_unit_costate()
@@ -95,7 +94,7 @@ class Refiner:
         Parameters
         ----------
         chi0 : array (8,)
-            The start, in PARAMETER_NAMES order (its costate normalised first).
+            The start (module docstring; its costate normalised first).
         max_iterations : int
             Iterations at most (function evaluations at most twice that).
 
@@ -131,7 +130,7 @@ class Refiner:
         Parameters
         ----------
         chi : array (8,)
-            The parametric vector, in PARAMETER_NAMES order.
+            The point (module docstring), not normalised first (|lambda_0| - 1 is a residual).
 
         Returns
         -------
@@ -163,7 +162,7 @@ class Refiner:
         Parameters
         ----------
         chi0 : array (8,)
-            The start, in PARAMETER_NAMES order.
+            The start (module docstring).
         tol : float
             Residual norm at which to stop.
         rounds : int, optional
@@ -207,7 +206,7 @@ class Refiner:
         Parameters
         ----------
         chi0 : array (8,)
-            The start (e.g. a DE individual), in PARAMETER_NAMES order.
+            The start (e.g. a DE individual; module docstring).
         nelder_mead_iterations : int, optional
             Default problem.refinement.nelder_mead_max_iterations (0: no Nelder-Mead).
         shooting_tolerance : float, optional
@@ -253,7 +252,7 @@ class Refiner:
         Parameters
         ----------
         chi : array (8,)
-            The point, in PARAMETER_NAMES order.
+            The point to polish (module docstring), its switching structure kept.
 
         Returns
         -------
@@ -283,7 +282,7 @@ class Refiner:
         Parameters
         ----------
         chi : array (8,)
-            The point, in PARAMETER_NAMES order.
+            The point to polish (module docstring), at its own t_f first.
 
         Returns
         -------

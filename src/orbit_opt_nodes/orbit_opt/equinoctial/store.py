@@ -85,7 +85,7 @@ def save(record: dict, k: int = 0, directory: str = SOLUTIONS_DIR) -> str:
     Returns
     -------
     str
-        The path written.
+        The path written, <directory>/<problem>[.<k>].json.
     """
     os.makedirs(directory, exist_ok=True)
     name = record["problem"] + (f".{k}" if k else "") + ".json"

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.stats import spearmanr
 
 from orbit_opt.constants import DAY_S
 from orbit_opt.ephemeris import body_state
@@ -42,10 +41,8 @@ class EpochPoint:
 
     Parameters
     ----------
-    t0_mjd2000 : float
-        Departure epoch [MJD2000, TDB].
-    tof_days : float
-        Time of flight [d].
+    t0_mjd2000, tof_days : float
+        The point, chi of the module docstring: departure epoch [MJD2000, TDB] and TOF [d].
     m_f_kg : float
         Final mass [kg] (NaN if not converged).
     dmf_dt0_kg_day : float
@@ -327,6 +324,7 @@ def cheap_models(problem: InterplanetaryProblem, t0_values, tof_values,
             grid.append((float(t0), float(tof)))
     e_mf, f_mf = np.array(e_mf), np.array(f_mf)
     ok = np.isfinite(e_mf) & np.isfinite(f_mf)
+    from scipy.stats import spearmanr   # lazy: scipy.stats costs ~0.4 s of every node's start
     rho = float(spearmanr(e_mf[ok], f_mf[ok]).statistic) if ok.sum() > 2 else math.nan
     ib = int(np.nanargmax(np.where(ok, f_mf, -np.inf)))
     order = np.argsort(-np.where(ok, e_mf, -np.inf))

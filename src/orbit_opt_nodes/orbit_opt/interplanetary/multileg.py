@@ -3,7 +3,9 @@ multiple-shooting solve, its gradient and the outer NLP (paper 001 sections 3.1,
 
 chi = [t0 (MJD2000), TOF of every leg (days), stay of every interior rendezvous (days),
 r_p of every gravity assist (km)], in that order, with the problem's bounds. The node epochs
-are t_0 = t0, t_{j+1} = t_j + stay_j + TOF_j.
+are t_0 = t0, t_{j+1} = t_j + stay_j + TOF_j. In the functions below, pb (an
+InterplanetaryProblem) is the chain and chi (array (n,)) its parametric vector, in chi_names
+order.
 
 Gradient of m_f with respect to chi. Costates give it without extra solves for departure,
 free-point, flyby and rendezvous nodes (J = m0 - m_f in kg, H in kg/s, x^-/x^+ the two sides):
@@ -49,7 +51,7 @@ def chi_names(pb: InterplanetaryProblem) -> list:
     Parameters
     ----------
     pb : InterplanetaryProblem
-        The chain.
+        The chain (module docstring).
 
     Returns
     -------
@@ -64,12 +66,7 @@ def chi_names(pb: InterplanetaryProblem) -> list:
 
 
 def chi_bounds(pb: InterplanetaryProblem) -> list:
-    """The problem's bounds of chi, in chi_names order.
-
-    Parameters
-    ----------
-    pb : InterplanetaryProblem
-        The chain.
+    """The problem's bounds of chi, in chi_names order (pb: module docstring).
 
     Returns
     -------
@@ -84,14 +81,8 @@ def chi_bounds(pb: InterplanetaryProblem) -> list:
 
 
 def mission_days(pb: InterplanetaryProblem, chi) -> float:
-    """Launch to the last node [days]: the sum of the TOFs and stays (linear in chi).
-
-    Parameters
-    ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    """Launch to the last node [days]: the sum of the TOFs and stays (linear in chi; pb and
+    chi as in the module docstring).
 
     Returns
     -------
@@ -118,14 +109,7 @@ def _split(pb: InterplanetaryProblem, chi):
 
 
 def node_epochs(pb: InterplanetaryProblem, chi) -> list:
-    """(t_arrival, t_leave) MJD2000 of every node.
-
-    Parameters
-    ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    """(t_arrival, t_leave) MJD2000 of every node of pb at chi (module docstring).
 
     Returns
     -------
@@ -144,14 +128,8 @@ def node_epochs(pb: InterplanetaryProblem, chi) -> list:
 
 
 def chain_problem(pb: InterplanetaryProblem, chi) -> ChainProblem:
-    """The fixed-chi multiple-shooting problem (node epochs in seconds from MJD2000 0).
-
-    Parameters
-    ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    """The fixed-chi multiple-shooting problem of pb at chi (module docstring; node epochs
+    in seconds from MJD2000 0).
 
     Returns
     -------
@@ -195,7 +173,7 @@ def free_point_guesses(pb: InterplanetaryProblem, cp: ChainProblem,
     Parameters
     ----------
     pb : InterplanetaryProblem
-        The chain.
+        The chain (module docstring).
     cp : ChainProblem
         Its fixed-chi problem (chain_problem).
     revolutions : int, optional
@@ -233,10 +211,8 @@ def solve_at(pb: InterplanetaryProblem, chi, opts: TwoBodyRouteOptions = TwoBody
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    pb, chi
+        The chain and the point (module docstring).
     opts : TwoBodyRouteOptions, optional
         The route's settings (smoothing law, p_max, starts).
     energy_init : str, optional
@@ -271,10 +247,8 @@ def costate_time_gradient(pb: InterplanetaryProblem, chi, sol: ChainSolution,
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    pb, chi
+        The chain and the point of sol (module docstring).
     sol : ChainSolution
         A converged solution at chi (its legs' costates and Hamiltonians, in kg and kg/s).
     node_dJ_dt : dict, optional
@@ -365,10 +339,8 @@ def direction_check(pb: InterplanetaryProblem, chi, sol: ChainSolution, angle: f
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    pb, chi
+        As in `costate_time_gradient`.
     sol : ChainSolution
         A converged bang-bang solution at chi.
     angle : float, optional
@@ -460,7 +432,7 @@ def segment_counts(pb: InterplanetaryProblem, max_segment_days: float | None = M
     Parameters
     ----------
     pb : InterplanetaryProblem
-        The chain.
+        The chain (module docstring); its TOF upper bounds set the counts.
     max_segment_days : float or None, optional
         Longest segment [days]; None: one segment per leg.
 
@@ -477,10 +449,8 @@ def segmented_chain(pb: InterplanetaryProblem, chi, counts) -> tuple:
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    pb, chi
+        The chain and the point (module docstring), as in `chain_problem`.
     counts : tuple of int
         Segments per leg (segment_counts).
 
@@ -509,7 +479,7 @@ class ChainEvaluator:
     Parameters
     ----------
     pb : InterplanetaryProblem
-        The chain.
+        The chain (module docstring).
     opts : TwoBodyRouteOptions, optional
         The route's settings.
     revolutions : int, optional
@@ -552,7 +522,7 @@ class ChainEvaluator:
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector of sol, in chi_names order.
+            The point of sol (module docstring).
         sol : ChainSolution
             A converged bang-bang solution of the unsegmented (or already segmented) chain.
 
@@ -603,7 +573,7 @@ class ChainEvaluator:
         Parameters
         ----------
         chi : array (n,)
-            The parametric vector, in chi_names order.
+            The point to solve at (module docstring).
         warm : bool, optional
             Track from the last accepted solution when there is one.
 
@@ -643,10 +613,8 @@ def node_epoch_fd(pb: InterplanetaryProblem, chi, sol: ChainSolution, ev: ChainE
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
+    pb, chi
+        As in `costate_time_gradient`.
     sol : ChainSolution
         The converged solution at chi (the re-solves start from it).
     ev : ChainEvaluator
@@ -694,12 +662,8 @@ def gradient(pb: InterplanetaryProblem, chi, sol: ChainSolution, ev: ChainEvalua
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector, in chi_names order.
-    sol : ChainSolution
-        The converged solution at chi.
+    pb, chi, sol
+        As in `costate_time_gradient`.
     ev : ChainEvaluator
         The evaluator for the re-solves.
     fd : bool, optional
@@ -776,7 +740,7 @@ class ChainOptimum:
     Parameters
     ----------
     chi : array (n,)
-        The point returned, in chi_names order.
+        The point returned (module docstring).
     m_f_kg : float
         Its final mass [kg].
     gradient : array (n,)
@@ -831,7 +795,7 @@ def optimise(pb: InterplanetaryProblem, chi0, opts: TwoBodyRouteOptions = TwoBod
     pb : InterplanetaryProblem
         The chain (its max_mission_days becomes a linear constraint).
     chi0 : array (n,)
-        The start, in chi_names order.
+        The start (a chi, module docstring).
     opts : TwoBodyRouteOptions, optional
         The route's settings (for a new evaluator).
     evaluator : ChainEvaluator, optional
@@ -917,10 +881,8 @@ def solution_record(pb: InterplanetaryProblem, chi, sol: ChainSolution,
 
     Parameters
     ----------
-    pb : InterplanetaryProblem
-        The chain.
-    chi : array (n,)
-        The parametric vector of sol, in chi_names order.
+    pb, chi
+        The chain and the point of sol (module docstring).
     sol : ChainSolution
         The solution.
     extra : dict, optional

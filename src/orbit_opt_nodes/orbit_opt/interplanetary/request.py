@@ -54,10 +54,8 @@ class TwoBodyProblem(DefinitionProblem):
         The problem's name; must equal definition["name"].
     definition : dict
         InterplanetaryProblem.to_dict()'s form.
-    description : str, optional
-        Free text.
-    method : str, optional
-        "auto" or "multistep" (both the multistep route).
+    description, method : str, optional
+        As in problem.DefinitionProblem (both methods: the multistep route).
     search : TwoBodySearchSettings, optional
         The DE over chi and each candidate's NLP budget.
     dynamics : str, optional
@@ -72,43 +70,21 @@ class TwoBodyProblem(DefinitionProblem):
         return InterplanetaryProblem.from_dict(self.definition)
 
     def with_overrides(self, overrides: list[str]) -> "TwoBodyProblem":
-        """Apply "section.key=value" strings (e.g. search.seed=3, definition.tof_bounds_days=...).
-
-        Parameters
-        ----------
-        overrides : list of str
-            "dotted.key=value" items (problem.apply_overrides).
+        """Apply "section.key=value" strings (e.g. search.seed=3, definition.tof_bounds_days=...);
+        overrides and ProblemError as in problem.apply_overrides.
 
         Returns
         -------
         TwoBodyProblem
-            A new validated problem.
-
-        Raises
-        ------
-        ProblemError
-            For an unknown key, an unparsable value, or an invalid result.
+            A new problem, validated by two_body_from_dict (ProblemError if invalid).
         """
         return two_body_from_dict(apply_overrides(self.to_dict(), overrides))
 
 
 def two_body_from_dict(data: dict) -> TwoBodyProblem:
-    """A validated TwoBodyProblem from its plain-data dict.
+    """A TwoBodyProblem from its plain-data dict, checked by validate_two_body.
 
-    Parameters
-    ----------
-    data : dict
-        name, definition and optionally description, method, search, dynamics.
-
-    Returns
-    -------
-    TwoBodyProblem
-        The problem, checked by validate_two_body.
-
-    Raises
-    ------
-    ProblemError
-        On any unknown, missing or invalid field; the message names it.
+    Parameters, Returns and Raises as in problem.envelope_from_dict.
     """
     return envelope_from_dict(TwoBodyProblem, TwoBodySearchSettings, data, validate_two_body)
 

@@ -26,7 +26,8 @@ class Propagation:
     Parameters
     ----------
     status : Status
-        Why it stopped (Status.OK: at tf).
+        Why it stopped (Status.OK: at tf; else STEP_BUDGET, TOO_MANY_SWITCHES, NON_FINITE or
+        INVALID_INPUT).
     y : array (14,)
         [r, v, m, lambda_r, lambda_v, lambda_m] at the end.
     switch_times : list of float, optional

@@ -44,7 +44,7 @@ class PropagationResult:
     Parameters
     ----------
     status : Status
-        Why it stopped (Status.OK: at tf).
+        Why it stopped (Status.OK: at tf; the guards' events also give MASS_FLOOR, P_FLOOR).
     t : float
         Time reached [TU].
     y : array (14,)

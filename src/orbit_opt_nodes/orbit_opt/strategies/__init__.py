@@ -45,7 +45,7 @@ class AutoStrategy:
         Parameters
         ----------
         pipe : Pipeline
-            The pipeline.
+            The pipeline (the row and job kinds of both strategies).
 
         Returns
         -------

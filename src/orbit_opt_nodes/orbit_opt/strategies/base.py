@@ -198,35 +198,14 @@ class LocalPipeline:
         self.progress_log: list = []
 
     def evaluate(self, kind, rows, generation=0):
-        """registry.rows(kind, problem, rows) in this process (generation is ignored).
-
-        Parameters
-        ----------
-        kind : str
-            The row kind.
-        rows : array (n, m)
-            The rows.
-        generation : int, optional
-            Ignored.
-
-        Returns
-        -------
-        array (n, k)
-            The kind's outputs per row.
+        """registry.rows(kind, problem, rows) in this process (generation is ignored);
+        Parameters and Returns as in Pipeline.evaluate.
         """
         return self._work.rows(kind, self.problem, np.asarray(rows, float))
 
     def jobs(self, kind, payloads, accept=None):
-        """registry.job for each payload in order, stopping after the first accepted result.
-
-        Parameters
-        ----------
-        kind : str
-            The job kind.
-        payloads : list of array
-            One parameter vector per job.
-        accept : callable, optional
-            accept(JobResult) -> bool.
+        """registry.job for each payload in order, stopping after the first accepted result;
+        Parameters as in Pipeline.jobs.
 
         Returns
         -------
@@ -242,17 +221,8 @@ class LocalPipeline:
         return out + [None] * (len(payloads) - len(out))
 
     def refine_final(self, chi):
-        """No refiner node here: always None (the strategy polishes locally).
-
-        Parameters
-        ----------
-        chi : array (8,)
-            Ignored.
-
-        Returns
-        -------
-        None
-        """
+        """No refiner node here: always None, chi ignored (the strategy polishes locally;
+        Pipeline.refine_final)."""
         return None
 
     def generation(self, restart, gen):

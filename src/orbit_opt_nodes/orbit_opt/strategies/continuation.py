@@ -72,13 +72,12 @@ class ContinuationStrategy:
         self.problem = problem
 
     def run(self, pipe: Pipeline) -> Outcome:
-        """The module's three steps on the pipeline (rows mintime_residual and mintime_solve, jobs
-        min_fuel_family); the best family result is re-evaluated here.
+        """The module's three steps on the pipeline; the best family result is re-evaluated here.
 
         Parameters
         ----------
         pipe : Pipeline
-            The pipeline.
+            The pipeline (rows mintime_residual and mintime_solve, jobs min_fuel_family).
 
         Returns
         -------
