@@ -10,18 +10,21 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from two_body_reference import independent_rhs
-from scipy.integrate import solve_ivp
 
 from orbit_opt.ephemeris import body_state
-from orbit_opt.interplanetary.chain_shooting import (ChainError,
-                                                     ChainNode,
-                                                     ChainProblem,
-                                                     MultiShooter)
-from orbit_opt.interplanetary.leg_route import solve_leg
-from orbit_opt.interplanetary import ProblemError, earth_mars, multileg, store as solution_io
+from orbit_opt.interplanetary import ProblemError, earth_mars, multileg
+from orbit_opt.interplanetary import store as solution_io
 from orbit_opt.interplanetary.cases import PAPER_SOLUTIONS, builtin_p001, by_name
+from orbit_opt.interplanetary.chain_shooting import (
+    ChainError,
+    ChainNode,
+    ChainProblem,
+    MultiShooter,
+)
+from orbit_opt.interplanetary.leg_route import solve_leg
 from orbit_opt.interplanetary.problem import InterplanetaryProblem, Node
+
+from two_body_reference import propagate_leg
 
 DAY = 86400.0
 
@@ -76,6 +79,7 @@ def test_problem_validation_names_the_field(path, value, match):
 
 def test_body_without_elements_is_rejected(monkeypatch):
     import copy
+
     from orbit_opt.ephemeris import small_bodies
     cat = copy.deepcopy(small_bodies.catalogue())
     cat["bodies"]["2000 SG344"]["elements"] = None
@@ -277,27 +281,9 @@ def test_gravity_assist_transversality_and_rp_from_turn_angle():
 # --- stored solutions, re-propagated independently -------------------------------------------------
 
 def _propagate(rec, leg):
-    sc = rec["spacecraft"]
-    T_kN, c = sc["thrust_n"] / 1000.0, sc["isp_s"] * sc["g0_m_s2"] / 1000.0
-    f, rho = independent_rhs(rec["mu_sun_km3_s2"], T_kN, c)
-    y = np.array(leg["x0"] + leg["lambda0"], float)
-    t, tf = 0.0, (leg["t1_mjd2000"] - leg["t0_mjd2000"]) * DAY
-    u = 1.0 if rho(y) < 0 else 0.0
-    atol = np.array([1e-5] * 3 + [1e-11] * 3 + [1e-10] + [1e-19] * 3 + [1e-13] * 3 + [1e-15])
-    switches = []
-    while t < tf:
-        ev = lambda tt, yy, uu=u: rho(yy)     # noqa: E731
-        ev.terminal = True
-        ev.direction = 1.0 if u == 1.0 else -1.0
-        s = solve_ivp(f, (t, tf), y, method="DOP853", args=(u,), events=ev, rtol=1e-12,
-                      atol=atol, max_step=4 * DAY)
-        t, y = s.t[-1], s.y[:, -1]
-        if s.status == 1:
-            switches.append(leg["t0_mjd2000"] + t / DAY)
-            u = 1.0 - u
-            t = t + 1e-6
-            y = y + f(t, y, u) * 1e-6
-    return y, switches
+    """(final state, switch epochs [MJD2000]) of a stored leg, independently re-propagated."""
+    y, sw = propagate_leg(rec, leg, max_step_days=4.0)
+    return y, [leg["t0_mjd2000"] + t / DAY for t in sw]
 
 
 STORED = ["paper001-earth-venus", "paper001-earth-apophis-earth", "paper001-gtoc3"]

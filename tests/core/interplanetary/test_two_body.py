@@ -5,17 +5,22 @@ import math
 
 import numpy as np
 import pytest
-from two_body_reference import independent_rhs
-from scipy.integrate import solve_ivp
 
 from orbit_opt.dynamics import cartesian
 from orbit_opt.ephemeris import EpochOutOfRange, de421, planet_state, small_bodies
-from orbit_opt.propagation import cartesian_integrators as integrators
-from orbit_opt.interplanetary.leg_route import TwoBodyRouteOptions, energy_mass, energy_solve, solve_leg
-from orbit_opt.propagation.cartesian import LegPropagator
 from orbit_opt.interplanetary import ProblemError, earth_mars
-from orbit_opt.interplanetary.free_epoch import EpochEvaluator, epoch_gradient
 from orbit_opt.interplanetary import store as solution_io
+from orbit_opt.interplanetary.free_epoch import EpochEvaluator, epoch_gradient
+from orbit_opt.interplanetary.leg_route import (
+    TwoBodyRouteOptions,
+    energy_mass,
+    energy_solve,
+    solve_leg,
+)
+from orbit_opt.propagation import cartesian_integrators as integrators
+from orbit_opt.propagation.cartesian import LegPropagator
+
+from two_body_reference import propagate_leg
 
 AU = de421.ephemeris().au_km
 
@@ -278,26 +283,7 @@ def test_stored_earth_mars_solution_reproduces_in_stored_units():
               "nodes", "legs", "m_f_kg", "switch_times_mjd2000"):
         assert k in rec
     leg = rec["legs"][0]
-    sc = rec["spacecraft"]
-    T_kN, c = sc["thrust_n"] / 1000.0, sc["isp_s"] * sc["g0_m_s2"] / 1000.0
-    f, rho = independent_rhs(rec["mu_sun_km3_s2"], T_kN, c)
-    y = np.array(leg["x0"] + leg["lambda0"], float)
-    t, tf = 0.0, (leg["t1_mjd2000"] - leg["t0_mjd2000"]) * 86400.0
-    u = 1.0 if rho(y) < 0 else 0.0
-    atol = np.array([1e-5] * 3 + [1e-11] * 3 + [1e-10] + [1e-19] * 3 + [1e-13] * 3 + [1e-15])
-    switches = []
-    while t < tf:
-        ev = lambda tt, yy, uu=u: rho(yy)     # noqa: E731
-        ev.terminal = True
-        ev.direction = 1.0 if u == 1.0 else -1.0
-        s = solve_ivp(f, (t, tf), y, method="DOP853", args=(u,), events=ev, rtol=1e-12,
-                      atol=atol, max_step=2 * 86400.0)
-        t, y = s.t[-1], s.y[:, -1]
-        if s.status == 1:
-            switches.append(t)
-            u = 1.0 - u
-            t = t + 1e-6            # step off the switching surface
-            y = y + f(t, y, u) * 1e-6
+    y, switches = propagate_leg(rec, leg, max_step_days=2.0)
     rM, vM, _ = planet_state(rec["nodes"][-1]["body"], leg["t1_mjd2000"])
     assert np.linalg.norm(y[0:3] - rM) < 50.0                 # km
     assert np.linalg.norm(y[3:6] - vM) < 1e-5                 # km/s

@@ -36,6 +36,7 @@ from orbit_opt.interplanetary.leg_route import (
     StageRecord,
     TwoBodyRouteOptions,
     logged_steps,
+    start_stage,
     walk_then_bang_bang,
 )
 from orbit_opt.shooting import smoothing
@@ -383,11 +384,7 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         t = time.perf_counter()
         starts = fuel_starts_chain(problem, e.z, masses, opts, p_list[0])
         sh = MultiShooter(problem, opts.smoothing, p=p_list[0], ftol=opts.ftol)
-        best = smoothing.first_converged(starts, sh.solve, opts.newton_tries)
-        log(StageRecord("start", p_list[0], best is not None,
-                        sh.m_f(best) if best else np.nan,
-                        best.residual_norm if best else starts[0][0],
-                        time.perf_counter() - t, len(starts)))
+        best = start_stage(starts, sh, sh.m_f, p_list[0], opts, log, t)
         if best is None:
             return _solution(sh, sh.solve(starts[0][1]), stages, None, energy_z, energy_mf)
         z, p_done = best.z, p_list[0]

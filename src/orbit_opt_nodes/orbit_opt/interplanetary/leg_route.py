@@ -267,6 +267,22 @@ def logged_steps(sh, sample, mass, log):
     return step, on_step
 
 
+def start_stage(starts, sh, mass, p_first: float, opts: TwoBodyRouteOptions, log, t0: float):
+    """Newton (sh.solve, a leg's or a chain's shooter at p_first) on the best-ranked fuel
+    starts, logged as the "start" StageRecord (mass(result) kg; wall time from t0 [s]).
+
+    Returns
+    -------
+    ShootResult or None
+        The first converged solve (smoothing.first_converged), None if none converged.
+    """
+    best = smoothing.first_converged(starts, sh.solve, opts.newton_tries)
+    log(StageRecord("start", p_first, best is not None, mass(best) if best else np.nan,
+                    best.residual_norm if best else starts[0][0], time.perf_counter() - t0,
+                    len(starts)))
+    return best
+
+
 def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: TwoBodyRouteOptions,
                         make_bang_bang):
     """The smoothing walk (shooting.smoothing) from (z, p_done) through p_targets, then, with
@@ -372,12 +388,7 @@ def solve_leg(problem: LegProblem, opts: TwoBodyRouteOptions = TwoBodyRouteOptio
         t = time.perf_counter()
         starts = fuel_starts(problem, e.z, opts, p_list[0])
         sh = Shooter(problem, opts.smoothing, p=p_list[0], ftol=opts.ftol)
-        best = smoothing.first_converged(starts, sh.solve, opts.newton_tries)
-        nfev = len(starts)
-        log(StageRecord("start", p_list[0], best is not None,
-                        _mass(sh, best) if best else np.nan,
-                        best.residual_norm if best else starts[0][0],
-                        time.perf_counter() - t, nfev))
+        best = start_stage(starts, sh, lambda r: _mass(sh, r), p_list[0], opts, log, t)
         if best is None:
             return _failed(problem, sh.solve(starts[0][1]), stages, energy_z, energy_mf)
         z, p_done = best.z, p_list[0]
