@@ -61,11 +61,7 @@ def graph(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def reference(graph):
-    resp = graph.request(problem=USER)
-    assert resp.accepted, resp.error
-    st, res = graph.wait_result(resp.run_id, timeout=600)
-    assert st.state == "done"
-    return resp.run_id, res
+    return graph.solve(problem=USER, timeout=600)
 
 
 def test_l1l2_through_the_pipeline_gives_a_record_that_re_propagates(graph, reference):

@@ -25,11 +25,7 @@ def graph(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def reference(graph):
-    resp = graph.request(problem=PROBLEM)
-    assert resp.accepted, resp.error
-    st, res = graph.wait_result(resp.run_id, timeout=900)
-    assert st.state == "done"
-    return resp.run_id, res
+    return graph.solve(problem=PROBLEM, timeout=900)
 
 
 def test_earth_mars_from_the_search_space_to_a_bang_bang_optimum(graph, reference):

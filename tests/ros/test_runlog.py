@@ -36,7 +36,7 @@ def recorded(graph):
     assert resp.accepted
     _, result = graph.wait_result(resp.run_id)
     path = graph.runs_dir / f"{resp.run_id}.mcap"
-    assert rosutil.wait_until(lambda: path.exists() and _has_summary(path), 20)
+    assert rosutil.wait_until(lambda: _has_summary(path), 20)
     end = time.time() + 2
     while time.time() < end:
         rclpy.spin_once(graph.node, timeout_sec=0.1)
@@ -44,12 +44,7 @@ def recorded(graph):
     return path, result, conv
 
 
-def _has_summary(path):
-    try:
-        with open(path, "rb") as fh:
-            return make_reader(fh).get_summary() is not None
-    except Exception:
-        return False
+_has_summary = rosutil.mcap_closed
 
 
 def test_rosbags_reads_the_log_and_contents_match(recorded):

@@ -172,14 +172,7 @@ def recorded(graph):
     assert resp.accepted
     graph.wait_result(resp.run_id)
     path = graph.runs_dir / f"{resp.run_id}.mcap"
-
-    def closed():
-        try:
-            with open(path, "rb") as fh:
-                return make_reader(fh).get_summary() is not None
-        except Exception:
-            return False
-    assert rosutil.wait_until(closed, 20)
+    assert rosutil.wait_until(lambda: rosutil.mcap_closed(path), 20)
     raw = {}
     with open(path, "rb") as fh:
         for _, ch, msg in make_reader(fh).iter_messages():

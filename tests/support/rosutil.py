@@ -7,6 +7,7 @@ import subprocess
 import time
 
 import rclpy
+from mcap.reader import make_reader
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
@@ -160,6 +161,14 @@ class Graph:
             time.sleep(0.3)
         raise TimeoutError(run_id)
 
+    def solve(self, *overrides, problem="paper000-global", timeout=300.0):
+        """Request a run and wait for it to end "done": (run id, TransferResult)."""
+        resp = self.request(*overrides, problem=problem)
+        assert resp.accepted, resp.error
+        st, res = self.wait_result(resp.run_id, timeout=timeout)
+        assert st.state == "done"
+        return resp.run_id, res
+
     def spin_until(self, predicate, timeout):
         """Spin this test node (subscriptions update) until predicate() is truthy; its value."""
         end = time.time() + timeout
@@ -218,3 +227,12 @@ def STREAM_QOS(kept: bool = False):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if kept else DurabilityPolicy.VOLATILE)
+
+
+def mcap_closed(path) -> bool:
+    """Whether the MCAP file at path exists and has its summary (the recorder closed it)."""
+    try:
+        with open(path, "rb") as fh:
+            return make_reader(fh).get_summary() is not None
+    except Exception:
+        return False

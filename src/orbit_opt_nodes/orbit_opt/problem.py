@@ -331,3 +331,21 @@ class DefinitionProblem:
         """
         s = self.search
         return s.population, s.population * (s.generations + 1)
+
+
+def check_envelope(p, dynamics: str, methods: tuple, what: str) -> None:
+    """The checks every DefinitionProblem shares: its dynamics name, its method among
+    `methods`, and a definition that is a mapping (`what` it should describe, for the error).
+
+    Raises
+    ------
+    ProblemError
+        Naming `dynamics`, `method` or `definition`.
+    """
+    if p.dynamics != dynamics:
+        raise ProblemError(f"dynamics: expected {dynamics!r}, got {p.dynamics!r}")
+    if p.method not in methods:
+        raise ProblemError(f"method: {p.method!r} is not a method for {dynamics} problems; "
+                           f"expected one of {', '.join(methods)}")
+    if not isinstance(p.definition, dict):
+        raise ProblemError(f"definition: expected a mapping ({what})")

@@ -108,6 +108,17 @@ def load_problem_file(path: str):
         raise ProblemError(f"problem: invalid JSON ({exc})")
 
 
+def _kind(table: dict, kind: str, problem, where: str):
+    """table[kind], checked to be a kind of the problem's dynamics (errors name `where`)."""
+    if kind not in table:
+        raise ProblemError(f"{where}: unknown {kind!r}; expected one of {', '.join(table)}")
+    k = table[kind]
+    if k.dynamics != dynamics_of(problem):
+        raise ProblemError(f"{where}: {kind!r} is for {k.dynamics} problems, not "
+                           f"{dynamics_of(problem)}")
+    return k
+
+
 def row_columns(kind: str, problem) -> int:
     """The number of columns a row of `kind` has for this problem (the row's input width).
 
@@ -128,12 +139,7 @@ def row_columns(kind: str, problem) -> int:
     ProblemError
         For an unknown kind, or a kind of another dynamics than the problem's.
     """
-    if kind not in ROW_KINDS:
-        raise ProblemError(f"batch.kind: unknown {kind!r}; expected one of {', '.join(ROW_KINDS)}")
-    k = ROW_KINDS[kind]
-    if k.dynamics != dynamics_of(problem):
-        raise ProblemError(f"batch.kind: {kind!r} is for {k.dynamics} problems, not "
-                           f"{dynamics_of(problem)}")
+    k = _kind(ROW_KINDS, kind, problem, "batch.kind")
     return k.columns(problem) if callable(k.columns) else k.columns
 
 
@@ -203,12 +209,7 @@ def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobR
         For an unknown kind, one of another dynamics, or params of the wrong length or not
         finite.
     """
-    if kind not in JOB_KINDS:
-        raise ProblemError(f"job: unknown {kind!r}; expected one of {', '.join(JOB_KINDS)}")
-    k = JOB_KINDS[kind]
-    if k.dynamics != dynamics_of(problem):
-        raise ProblemError(f"job: {kind!r} is for {k.dynamics} problems, not "
-                           f"{dynamics_of(problem)}")
+    k = _kind(JOB_KINDS, kind, problem, "job")
     n = k.parameters(problem) if callable(k.parameters) else k.parameters
     params = np.asarray(params, float)
     if params.shape != (n,) or not np.all(np.isfinite(params)):

@@ -11,6 +11,7 @@ from orbit_opt.problem import (
     DefinitionProblem,
     SearchSettings,
     apply_overrides,
+    check_envelope,
     check_search,
     envelope_from_dict,
     number,
@@ -132,16 +133,10 @@ def validate_cr3bp(p: CR3BPProblem) -> None:
     ProblemError
         For the first invalid field.
     """
-    if p.dynamics != CR3BP:
-        raise ProblemError(f"dynamics: expected {CR3BP!r}, got {p.dynamics!r}")
+    check_envelope(p, CR3BP, CR3BP_METHODS, "a CR3BP transfer")
     if not isinstance(p.name, str) or not p.name.strip() or \
             not all(ch.isalnum() or ch in "-_." for ch in p.name):
         raise ProblemError(f"name: a non-empty string of letters, digits and - _ ., got {p.name!r}")
-    if p.method not in CR3BP_METHODS:
-        raise ProblemError(f"method: {p.method!r} is not a method for {CR3BP} problems; "
-                           f"expected one of {', '.join(CR3BP_METHODS)}")
-    if not isinstance(p.definition, dict):
-        raise ProblemError("definition: expected a mapping (a CR3BP transfer)")
     try:
         tp = p.transfer
     except (TypeError, ValueError) as exc:   # cr3bp.definition names the field

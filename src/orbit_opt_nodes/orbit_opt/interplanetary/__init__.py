@@ -11,7 +11,12 @@
   request                                        the problem as the pipeline carries it
   work                                           its row and job kinds for the pipeline
 """
-from orbit_opt.interplanetary.problem import (InterplanetaryProblem, Node, ProblemError,
-                                              Spacecraft, earth_mars)
+from orbit_opt.interplanetary.problem import (
+                                              InterplanetaryProblem,
+                                              Node,
+                                              ProblemError,
+                                              Spacecraft,
+                                              earth_mars,
+)
 
 __all__ = ["InterplanetaryProblem", "Node", "ProblemError", "Spacecraft", "earth_mars"]

@@ -38,6 +38,7 @@ from orbit_opt.interplanetary.leg_route import (
     logged_steps,
     start_stage,
     walk_then_bang_bang,
+    warm_start,
 )
 from orbit_opt.shooting import smoothing
 
@@ -393,9 +394,7 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
                         best.nfev, ts, u))
         p_targets = p_list[1:]
     else:
-        z = np.asarray(fuel_z0, float)
-        p_done = None
-        p_targets = [] if p_start is None else [p for p in p_list if p >= p_start]
+        z, p_done, p_targets = warm_start(fuel_z0, p_start, p_list)
         sh = MultiShooter(problem, opts.smoothing, ftol=opts.ftol)
 
     step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples), sh.m_f, log)

@@ -324,7 +324,7 @@ def cheap_models(problem: InterplanetaryProblem, t0_values, tof_values,
             grid.append((float(t0), float(tof)))
     e_mf, f_mf = np.array(e_mf), np.array(f_mf)
     ok = np.isfinite(e_mf) & np.isfinite(f_mf)
-    from scipy.stats import spearmanr   # lazy: scipy.stats costs ~0.4 s of every node's start
+    from scipy.stats import spearmanr  # lazy: scipy.stats costs ~0.4 s of every node's start
     rho = float(spearmanr(e_mf[ok], f_mf[ok]).statistic) if ok.sum() > 2 else math.nan
     ib = int(np.nanargmax(np.where(ok, f_mf, -np.inf)))
     order = np.argsort(-np.where(ok, e_mf, -np.inf))

@@ -267,6 +267,13 @@ def logged_steps(sh, sample, mass, log):
     return step, on_step
 
 
+def warm_start(fuel_z0, p_start, p_list):
+    """A route resumed from a fuel start fuel_z0 (tracking along a family): (z, p_done None,
+    the targets of p_list from p_start on; none without p_start: bang-bang from fuel_z0)."""
+    return (np.asarray(fuel_z0, float), None,
+            [] if p_start is None else [p for p in p_list if p >= p_start])
+
+
 def start_stage(starts, sh, mass, p_first: float, opts: TwoBodyRouteOptions, log, t0: float):
     """Newton (sh.solve, a leg's or a chain's shooter at p_first) on the best-ranked fuel
     starts, logged as the "start" StageRecord (mass(result) kg; wall time from t0 [s]).
@@ -397,9 +404,7 @@ def solve_leg(problem: LegProblem, opts: TwoBodyRouteOptions = TwoBodyRouteOptio
                         best.nfev, ts, u))
         p_targets = p_list[1:]
     else:
-        z = np.asarray(fuel_z0, float)
-        p_done = None
-        p_targets = [] if p_start is None else [p for p in p_list if p >= p_start]
+        z, p_done, p_targets = warm_start(fuel_z0, p_start, p_list)
         sh = Shooter(problem, opts.smoothing, ftol=opts.ftol)
 
     # smoothing continuation with step refinement

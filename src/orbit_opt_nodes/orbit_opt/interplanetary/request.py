@@ -11,6 +11,7 @@ from orbit_opt.problem import (
     DefinitionProblem,
     SearchSettings,
     apply_overrides,
+    check_envelope,
     check_search,
     envelope_from_dict,
     number,
@@ -105,13 +106,7 @@ def validate_two_body(p: TwoBodyProblem) -> None:
     ProblemError
         For the first invalid field.
     """
-    if p.dynamics != TWO_BODY:
-        raise ProblemError(f"dynamics: expected {TWO_BODY!r}, got {p.dynamics!r}")
-    if p.method not in TWO_BODY_METHODS:
-        raise ProblemError(f"method: {p.method!r} is not a method for {TWO_BODY} problems; "
-                           f"expected one of {', '.join(TWO_BODY_METHODS)}")
-    if not isinstance(p.definition, dict):
-        raise ProblemError("definition: expected a mapping (an interplanetary problem)")
+    check_envelope(p, TWO_BODY, TWO_BODY_METHODS, "an interplanetary problem")
     try:
         ip = p.interplanetary
     except (TypeError, ValueError) as exc:    # ProblemError is a ValueError
