@@ -26,7 +26,7 @@ def orbit_to_msg(o: P.Orbit) -> M.ClassicalElements:
 
 
 def problem_to_msg(p) -> M.TransferProblem:
-    if getattr(p, "dynamics", "mee") in registry.DEFINITION_DYNAMICS:
+    if registry.dynamics_of(p) in registry.DEFINITION_DYNAMICS:
         return M.TransferProblem(name=p.name, description=p.description, method=p.method,
                                  dynamics=p.dynamics, definition_json=p.to_json())
     m = M.TransferProblem()

@@ -16,6 +16,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from orbit_opt import catalogue, registry, strategies
+from orbit_opt.equinoctial.problem import MEE
 from orbit_opt.errors import ProblemError
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
@@ -168,7 +169,7 @@ class DEManager(Node):
                 raise ProblemError("problem_name: give a catalogue name or a full problem")
             p = convert.problem_from_msg(problem_msg)
         p = p.with_overrides(list(overrides))
-        section = "search" if getattr(p, "dynamics", "mee") != "mee" else "de"
+        section = "search" if registry.dynamics_of(p) != MEE else "de"
         population, budget = p.evaluation_budget()
         if population > self.max_population:
             raise ProblemError(f"{section}.population: {population} exceeds this manager's "
@@ -357,7 +358,7 @@ class DEManager(Node):
             self.finish(run, R.STATUS_INVALID_REQUEST, f"evaluator rejected the problem: {exc}")
             return
         status = R.STATUS_SUCCESS if out.status == "converged" else R.STATUS_NOT_CONVERGED
-        if out.record is not None or getattr(p, "dynamics", "mee") != "mee":
+        if out.record is not None or registry.dynamics_of(p) != MEE:
             msg = convert.record_to_result(
                 out.record, out.chi, run_id=run.run_id, problem=p.name, status=status,
                 error="" if status == R.STATUS_SUCCESS else out.note,

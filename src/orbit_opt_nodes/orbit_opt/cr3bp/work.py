@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import math
 import time
-from collections import OrderedDict
 
 import numpy as np
 
@@ -21,7 +20,7 @@ from orbit_opt.cr3bp.act import act_to_costates
 from orbit_opt.cr3bp.leg import CR3BPRouteOptions, LegSolver
 from orbit_opt.cr3bp.nlp import ChiEvaluator, Point, optimise_tr
 from orbit_opt.cr3bp.request import CR3BP
-from orbit_opt.kinds import JobKind, JobResult, Route, RowKind, RowResult
+from orbit_opt.kinds import JobKind, JobResult, ProblemCache, Route, RowKind, RowResult
 from orbit_opt.verify.cr3bp import check_record
 
 WARM = 6                      # energy costates lambda_r, lambda_v (internal units)
@@ -40,28 +39,16 @@ ENERGY_NFEV = 40              # hybr evaluations (each with its 6-column Jacobia
 UTIL_MAX = 0.5
 
 
-class _Solvers:
-    """(transfer problem, LegSolver) per problem; building a LegSolver compiles (cached on
+def _transfer_and_leg(problem):
+    """(transfer problem, LegSolver) of a problem; building a LegSolver compiles (cached on
     disk by heyoka across processes)."""
-
-    def __init__(self, size=4):
-        self.items, self.size = OrderedDict(), size
-
-    def get(self, problem):
-        key = hashlib.sha256(problem.to_json().encode()).hexdigest()
-        if key not in self.items:
-            tp = problem.transfer
-            # a problem may bring its own shooting (GTO: multiple shooting, cr3bp/gto.py)
-            leg = tp.leg_solver() if hasattr(tp, "leg_solver") else \
-                LegSolver(tp.spacecraft, tp.constants)
-            self.items[key] = (tp, leg)
-            while len(self.items) > self.size:
-                self.items.popitem(last=False)
-        self.items.move_to_end(key)
-        return self.items[key]
+    tp = problem.transfer
+    # a problem may bring its own shooting (GTO: multiple shooting, cr3bp/gto.py)
+    leg = tp.leg_solver() if hasattr(tp, "leg_solver") else LegSolver(tp.spacecraft, tp.constants)
+    return tp, leg
 
 
-SOLVERS = _Solvers()
+SOLVERS = ProblemCache(_transfer_and_leg, size=4)
 
 
 def chi_names(problem) -> list:

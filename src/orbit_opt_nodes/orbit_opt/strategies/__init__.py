@@ -16,6 +16,7 @@ from __future__ import annotations
 from orbit_opt.equinoctial.problem import Problem
 from orbit_opt.kinds import JobResult
 from orbit_opt.registry import ROUTES as _ROUTES
+from orbit_opt.registry import dynamics_of
 from orbit_opt.strategies.base import Cancelled, LocalPipeline, Outcome, Pipeline
 from orbit_opt.strategies.continuation import ContinuationStrategy
 from orbit_opt.strategies.ihm import IHMStrategy
@@ -91,7 +92,7 @@ def make(problem):
     object
         A strategy with run(pipe) -> Outcome.
     """
-    if getattr(problem, "dynamics", "mee") in MULTISTEP_DYNAMICS:
+    if dynamics_of(problem) in MULTISTEP_DYNAMICS:
         return MultiStepStrategy(problem)      # auto and multistep alike
     return STRATEGIES[problem.method](problem)
 
