@@ -1,0 +1,195 @@
+"""The problem files' schema machinery, over pydantic: value types with their checks, the
+strict configuration every section shares, and validation errors turned into ProblemError
+naming the field (and, for YAML text, its line).
+
+Each dynamics declares its sections as pydantic dataclasses or models with these types; the
+JSON Schema (`orbit-opt problems --schema`), the reference page docs/problem-files.md and
+the error messages all come from those declarations.
+"""
+from __future__ import annotations
+
+import json
+import math
+from typing import Annotated, Any
+
+from pydantic import AfterValidator, ConfigDict, Field, Strict, TypeAdapter, ValidationError
+
+from orbit_opt.errors import ProblemError
+
+# Every section refuses unknown keys: a misspelt key is an error, never silently ignored.
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=False)
+
+# A number given as a number (a bool or a string is refused), finite.
+Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+Positive = Annotated[Finite, Field(gt=0)]
+NonNegative = Annotated[Finite, Field(ge=0)]
+Int = Annotated[int, Strict()]
+Bool = Annotated[bool, Strict()]
+
+
+def _ordered(b):
+    if not b[0] <= b[1]:
+        raise ValueError(f"lower {b[0]} must not exceed upper {b[1]}")
+    return b
+
+
+def _strictly_ordered(b):
+    if not b[0] < b[1]:
+        raise ValueError(f"lower {b[0]} must be < upper {b[1]}")
+    return b
+
+
+# [lower, upper] with lower <= upper (a fixed value is lower == upper).
+Interval = Annotated[tuple[Finite, Finite], AfterValidator(_ordered)]
+# [lower, upper] with lower < upper (a search box).
+Box = Annotated[tuple[Finite, Finite], AfterValidator(_strictly_ordered)]
+
+
+def path_of(loc) -> str:
+    """A pydantic error location as the dotted path users write: ("nodes", 1, "body") ->
+    "nodes[1].body"; the tags pydantic adds for unions and function validators are dropped."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif isinstance(part, str) and not part.startswith(("function-", "tagged-union")) \
+                and "[" not in part:
+            out += f".{part}" if out else part
+    return out
+
+
+def _message(err: dict) -> str:
+    kind, msg = err.get("type", ""), err.get("msg", "")
+    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
+        return "unknown field"
+    if kind in ("missing", "missing_argument", "missing_keyword_only_argument"):
+        return "missing field"
+    if kind == "finite_number":
+        return f"must be finite, got {err.get('input')!r}"
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            msg = msg[len(prefix):]
+    if kind not in ("value_error", "assertion_error") and "input" in err \
+            and not isinstance(err["input"], (dict, list)):
+        msg += f", got {err['input']!r}"
+    return msg
+
+
+class FieldError(ProblemError):
+    """A ProblemError that knows its field's path in the problem (`path`, a tuple of keys and
+    indices), so a file loader can add the line it stands on."""
+
+    def __init__(self, message: str, path: tuple = ()):
+        super().__init__(message)
+        self.path = tuple(path)
+
+
+def validate(target, data, where: tuple = ()):
+    """`data` validated as `target` (a pydantic dataclass, model or type).
+
+    Parameters
+    ----------
+    target : type
+        What to build.
+    data : Any
+        Plain data (a problem file's parsed dict, or a part of it).
+    where : tuple, optional
+        The path of `data` inside the problem, prefixed to the error's field.
+
+    Returns
+    -------
+    object
+        The validated instance.
+
+    Raises
+    ------
+    FieldError
+        For the first invalid field: "<dotted path>: <what is wrong>", with .path set.
+    """
+    try:
+        return TypeAdapter(target).validate_python(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = tuple(where) + tuple(p for p in err["loc"] if isinstance(p, int) or (
+            isinstance(p, str) and not p.startswith(("function-", "tagged-union"))
+            and "[" not in p))
+        raise FieldError(f"{path_of(loc) or 'problem'}: {_message(err)}", loc) from None
+
+
+def json_schema(target) -> dict:
+    """The JSON Schema of `target` (a pydantic dataclass, model or type), as pydantic writes
+    it for validation input."""
+    return TypeAdapter(target).json_schema()
+
+
+# ---- problem file text ----------------------------------------------------------------------
+def parse_text(text: str, fmt: str) -> tuple[Any, Any]:
+    """A problem file's text as plain data, with a function that finds a field's line.
+
+    Parameters
+    ----------
+    text : str
+        The file's content.
+    fmt : str
+        "yaml" or "json" (YAML 1.1 reads JSON too).
+
+    Returns
+    -------
+    data : Any
+        The parsed content.
+    line_of : callable
+        line_of(path) -> the 1-based line of the field at `path` (a tuple of keys and indices,
+        FieldError.path), or of its nearest parent that exists; None for JSON.
+
+    Raises
+    ------
+    ProblemError
+        When the text does not parse, with the line and column the parser names.
+    """
+    if fmt == "json":
+        try:
+            return json.loads(text), (lambda path: None)
+        except json.JSONDecodeError as exc:
+            raise ProblemError(f"problem: invalid JSON at line {exc.lineno}, column "
+                               f"{exc.colno}: {exc.msg}") from None
+    import yaml  # only problem files need it
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ProblemError(f"problem: invalid YAML{where}: "
+                           f"{getattr(exc, 'problem', None) or exc}") from None
+
+    def line_of(path):
+        node, line = root, (root.start_mark.line + 1 if root is not None else None)
+        for part in path:
+            nxt = None
+            if isinstance(node, yaml.MappingNode):
+                for k, v in node.value:
+                    if k.value == part:
+                        nxt, line = v, k.start_mark.line + 1
+                        break
+            elif isinstance(node, yaml.SequenceNode) and isinstance(part, int) \
+                    and 0 <= part < len(node.value):
+                nxt = node.value[part]
+                line = nxt.start_mark.line + 1
+            if nxt is None:
+                break
+            node = nxt
+        return line
+    return data, line_of
+
+
+def with_line(exc: ProblemError, line_of) -> ProblemError:
+    """exc with " (line N)" added when it knows its field and the file its line."""
+    line = line_of(exc.path) if isinstance(exc, FieldError) else None
+    if line is None:
+        return exc
+    return FieldError(f"{exc} (line {line})", exc.path)
+
+
+def finite(x) -> bool:
+    """Whether x is a finite int or float (not a bool)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
