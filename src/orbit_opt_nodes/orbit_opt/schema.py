@@ -16,8 +16,9 @@ from pydantic import AfterValidator, ConfigDict, Field, Strict, TypeAdapter, Val
 
 from orbit_opt.errors import ProblemError
 
-# Every section refuses unknown keys: a misspelt key is an error, never silently ignored.
-STRICT = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=False)
+# Every section refuses unknown keys (a misspelt key is an error, never silently ignored);
+# the docstring under each field is its description in the schema and the docs.
+SECTION = ConfigDict(extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True)
 
 # A number given as a number (a bool or a string is refused), finite.
 Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
@@ -25,6 +26,9 @@ Positive = Annotated[Finite, Field(gt=0)]
 NonNegative = Annotated[Finite, Field(ge=0)]
 Int = Annotated[int, Strict()]
 Bool = Annotated[bool, Strict()]
+# A problem's name: it is also a file name and a ROS string, so a plain word.
+Name = Annotated[str, Strict(), Field(min_length=1, max_length=100,
+                                      pattern=r"^[A-Za-z0-9_.-]+$")]
 
 
 def _ordered(b):

@@ -3,84 +3,59 @@ the definition (cr3bp.definition's dict), the method and the search settings of
 method=multistep, validated with errors naming the field."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import Annotated, Literal
+
+from pydantic import Field
+from pydantic.dataclasses import dataclass
 
 from orbit_opt.cr3bp.definition import from_definition, optional_definition_keys
-from orbit_opt.errors import ProblemError
-from orbit_opt.problem import (
-    DefinitionProblem,
-    SearchSettings,
-    apply_overrides,
-    check_envelope,
-    check_search,
-    envelope_from_dict,
-    number,
-)
+from orbit_opt.problem import DefinitionProblem, SearchSettings, apply_overrides, definition_problem
+from orbit_opt.schema import SECTION, FieldError, Finite, Int
 
 # ---- paper 001: Earth-Moon CR3BP transfers (section 5.5) in the pipeline ---------------------
 CR3BP = "cr3bp"
 
-CR3BP_METHODS = ("auto", "multistep")
 
-@dataclass
+@dataclass(config=SECTION)
 class CR3BPSearchSettings(SearchSettings):
     """SearchSettings for CR3BP problems, plus the route's budget: ACT starts per energy row
     (Table 10's box), tangential ACT starts (k T_max along the velocity; multi-revolution
     geocentric departures), the bang-bang NLP's trust box (scaled chi), re-centrings and
     tracked-step halvings, and the global stage's restarts.
-
-    Parameters
-    ----------
-    population, generations, f, cr, seed, candidates
-        As in SearchSettings (defaults here: 16 rows, 4 generations).
-    energy_starts : int, optional
-        ACT starts per energy row (0-100).
-    tangential_starts : list of float, optional
-        Extra energy starts, each k in (0, 1]: thrust k T_max along the velocity (at most 20).
-    nlp_radius : float, optional
-        Half-width of the bang-bang NLP's trust box, scaled chi, in (0, 1].
-    nlp_rounds : int, optional
-        Re-centred rounds of the bang-bang NLP (0-10000).
-    nlp_iterations : int, optional
-        SLSQP iterations per round (1-1000).
-    nlp_halvings : int, optional
-        Tracked-step halvings before a point counts as failed (0-30).
-    restarts : int, optional
-        DE restarts while no candidate's route converged (0-100).
     """
-    population: int = 16
-    generations: int = 4
-    energy_starts: int = 4
-    tangential_starts: list = field(default_factory=list)
-    nlp_radius: float = 0.005
-    nlp_rounds: int = 60
-    nlp_iterations: int = 15
-    nlp_halvings: int = 6          # tracked-step halvings before a point counts as failed
-    # DE restarts (new seed, solved rows kept as warm starts) while no candidate's route
-    # converged
-    restarts: int = 0
+    population: Annotated[Int, Field(ge=5, le=2000)] = 16
+    """DE population size."""
+    generations: Annotated[Int, Field(ge=0, le=100000)] = 4
+    """DE generations after the initial population."""
+    energy_starts: Annotated[Int, Field(ge=0, le=100)] = 4
+    """ACT starts per energy row."""
+    tangential_starts: Annotated[list[Annotated[Finite, Field(gt=0, le=1)]],
+                                 Field(max_length=20)] = field(default_factory=list)
+    """Extra energy starts, each k in (0, 1]: thrust k T_max along the velocity."""
+    nlp_radius: Annotated[Finite, Field(gt=0, le=1)] = 0.005
+    """Half-width of the bang-bang NLP's trust box, in scaled chi."""
+    nlp_rounds: Annotated[Int, Field(ge=0, le=10000)] = 60
+    """Re-centred rounds of the bang-bang NLP."""
+    nlp_iterations: Annotated[Int, Field(ge=1, le=1000)] = 15
+    """SLSQP iterations per round."""
+    nlp_halvings: Annotated[Int, Field(ge=0, le=30)] = 6
+    """Tracked-step halvings before a point counts as failed."""
+    restarts: Annotated[Int, Field(ge=0, le=100)] = 0
+    """DE restarts (new seed, solved rows kept as warm starts) while no candidate's route
+    converged."""
 
-@dataclass
+
+@dataclass(config=SECTION)
 class CR3BPProblem(DefinitionProblem):
     """A CR3BP transfer as the pipeline carries it: the definition (cr3bp.definition
     from_definition's dict: spacecraft kg / N / s, halos by libration point and A_z km,
     TOF bounds in days, phases in TU, angles in rad) plus how to solve it.
-
-    Parameters
-    ----------
-    name : str
-        Letters, digits and - _ . only; must equal definition["name"].
-    definition : dict
-        cr3bp.definition's form (its "type": halo_to_halo, circular_to_halo, gto_to_halo).
-    description, method : str, optional
-        As in problem.DefinitionProblem (both methods: the multistep route).
-    search : CR3BPSearchSettings, optional
-        The DE over chi and the route's budget.
-    dynamics : str, optional
-        Always "cr3bp".
     """
     search: CR3BPSearchSettings = field(default_factory=CR3BPSearchSettings)
-    dynamics: str = CR3BP
+    """The DE over chi and the route's budget."""
+    dynamics: Literal["cr3bp"] = CR3BP
+    """The Earth-Moon circular restricted three-body problem, synodic frame."""
 
     @property
     def transfer(self):
@@ -109,47 +84,21 @@ class CR3BPProblem(DefinitionProblem):
         return cr3bp_from_dict(apply_overrides(d, overrides))
 
 
+def _transfer(definition: dict):
+    try:
+        return from_definition(definition)
+    except FieldError:
+        raise
+    except (TypeError, ValueError) as exc:   # cr3bp.definition names the field
+        raise FieldError(str(exc)) from None
+
+
 def cr3bp_from_dict(data: dict) -> CR3BPProblem:
-    """A CR3BPProblem from its plain-data dict, checked by validate_cr3bp.
-
-    Parameters, Returns and Raises as in problem.envelope_from_dict.
-    """
-    return envelope_from_dict(CR3BPProblem, CR3BPSearchSettings, data, validate_cr3bp)
-
-
-def validate_cr3bp(p: CR3BPProblem) -> None:
-    """Raise ProblemError naming the field on any invalid entry of a CR3BPProblem.
-
-    Checks the dynamics, name and method, that the definition builds a transfer of the same
-    name (its errors under "definition."), and the search settings.
-
-    Parameters
-    ----------
-    p : CR3BPProblem
-        The problem to check.
+    """A validated CR3BPProblem from its plain-data dict (problem.definition_problem).
 
     Raises
     ------
-    ProblemError
-        For the first invalid field.
+    FieldError
+        For the first invalid field, named by its path.
     """
-    check_envelope(p, CR3BP, CR3BP_METHODS, "a CR3BP transfer")
-    if not isinstance(p.name, str) or not p.name.strip() or \
-            not all(ch.isalnum() or ch in "-_." for ch in p.name):
-        raise ProblemError(f"name: a non-empty string of letters, digits and - _ ., got {p.name!r}")
-    try:
-        tp = p.transfer
-    except (TypeError, ValueError) as exc:   # cr3bp.definition names the field
-        raise ProblemError(f"definition.{exc}") from None
-    if tp.name != p.name:
-        raise ProblemError(f"definition.name: {tp.name!r} differs from name {p.name!r}")
-    s = p.search
-    check_search(s, (("energy_starts", 0, 100), ("nlp_rounds", 0, 10000),
-                     ("nlp_iterations", 1, 1000), ("nlp_halvings", 0, 30), ("restarts", 0, 100)))
-    if not 0.0 < number(s.nlp_radius, "search.nlp_radius") <= 1.0:
-        raise ProblemError(f"search.nlp_radius: must be in (0, 1], got {s.nlp_radius}")
-    if not isinstance(s.tangential_starts, list) or len(s.tangential_starts) > 20:
-        raise ProblemError("search.tangential_starts: expected a list of at most 20 numbers")
-    for k, v in enumerate(s.tangential_starts):
-        if not 0.0 < number(v, f"search.tangential_starts[{k}]") <= 1.0:
-            raise ProblemError(f"search.tangential_starts[{k}]: must be in (0, 1] (x T_max)")
+    return definition_problem(CR3BPProblem, data, _transfer)

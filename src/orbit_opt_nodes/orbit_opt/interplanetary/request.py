@@ -3,26 +3,21 @@ pipeline carries them: the definition (interplanetary.problem's dict), the metho
 search settings of method=multistep, validated with errors naming the field."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import Annotated, Literal
 
-from orbit_opt.errors import ProblemError
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
 from orbit_opt.interplanetary.problem import InterplanetaryProblem
-from orbit_opt.problem import (
-    DefinitionProblem,
-    SearchSettings,
-    apply_overrides,
-    check_envelope,
-    check_search,
-    envelope_from_dict,
-    number,
-)
+from orbit_opt.problem import DefinitionProblem, SearchSettings, apply_overrides, definition_problem
+from orbit_opt.schema import SECTION, FieldError, Int, Positive
 
 # ---- paper 001: two-body interplanetary problems in the pipeline ----------------------------
 TWO_BODY = "two_body_cartesian"
 
-TWO_BODY_METHODS = ("auto", "multistep")
 
-@dataclass
+@dataclass(config=SECTION)
 class TwoBodySearchSettings(SearchSettings):
     """SearchSettings for paper 001's two-body problems, plus the budget of each candidate's
     NLP over chi (multileg.optimise): SLSQP iterations and wall time [s]. When either runs
@@ -30,40 +25,23 @@ class TwoBodySearchSettings(SearchSettings):
     is checked before each new NLP point (one point, with its gradient, can take up to about
     a minute on GTOC3), so 400 s keeps a job inside the DE manager's 600 s
     candidate_refine_timeout_s.
-
-    Parameters
-    ----------
-    population, generations, f, cr, seed, candidates
-        As in SearchSettings.
-    nlp_iterations : int, optional
-        SLSQP iterations of a candidate's NLP (0-10000).
-    nlp_max_wall_s : float, optional
-        Wall-time budget of a candidate's NLP [s] (> 0).
     """
-    nlp_iterations: int = 30
-    nlp_max_wall_s: float = 400.0
+    nlp_iterations: Annotated[Int, Field(ge=0, le=10000)] = 30
+    """SLSQP iterations of a candidate's NLP."""
+    nlp_max_wall_s: Positive = 400.0
+    """Wall-time budget of a candidate's NLP [s]."""
 
-@dataclass
+
+@dataclass(config=SECTION)
 class TwoBodyProblem(DefinitionProblem):
     """Paper 001's interplanetary problem as the pipeline carries it: the definition (an
     orbit_opt.interplanetary.InterplanetaryProblem as a dict: nodes with bodies, spacecraft,
     chi bounds in MJD2000 and days, masses in kg) plus how to solve it.
-
-    Parameters
-    ----------
-    name : str
-        The problem's name; must equal definition["name"].
-    definition : dict
-        InterplanetaryProblem.to_dict()'s form.
-    description, method : str, optional
-        As in problem.DefinitionProblem (both methods: the multistep route).
-    search : TwoBodySearchSettings, optional
-        The DE over chi and each candidate's NLP budget.
-    dynamics : str, optional
-        Always "two_body_cartesian".
     """
     search: TwoBodySearchSettings = field(default_factory=TwoBodySearchSettings)
-    dynamics: str = TWO_BODY
+    """The DE over chi and each candidate's NLP budget."""
+    dynamics: Literal["two_body_cartesian"] = TWO_BODY
+    """Heliocentric two-body dynamics, bodies from DE421 or the problem's own."""
 
     @property
     def interplanetary(self):
@@ -82,44 +60,26 @@ class TwoBodyProblem(DefinitionProblem):
         return two_body_from_dict(apply_overrides(self.to_dict(), overrides))
 
 
+def _searchable(definition: dict) -> InterplanetaryProblem:
+    """The definition built, with a non-empty search box (an epoch fixed by the user would be
+    lo == hi, which the DE cannot search)."""
+    ip = InterplanetaryProblem.from_dict(definition)
+    boxes = [(("t0_bounds_mjd2000",), ip.t0_bounds_mjd2000)] + [
+        (("tof_bounds_days", k), b) for k, b in enumerate(ip.tof_bounds_days)]
+    for path, (lo, hi) in boxes:
+        if not lo < hi:
+            where = path[0] + "".join(f"[{k}]" for k in path[1:])
+            raise FieldError(f"{where}: empty interval [{lo}, {hi}]; the search needs "
+                             "lower < upper", path)
+    return ip
+
+
 def two_body_from_dict(data: dict) -> TwoBodyProblem:
-    """A TwoBodyProblem from its plain-data dict, checked by validate_two_body.
-
-    Parameters, Returns and Raises as in problem.envelope_from_dict.
-    """
-    return envelope_from_dict(TwoBodyProblem, TwoBodySearchSettings, data, validate_two_body)
-
-
-def validate_two_body(p: TwoBodyProblem) -> None:
-    """Raise ProblemError naming the field on any invalid entry of a TwoBodyProblem.
-
-    Checks the dynamics and method, that the definition builds an InterplanetaryProblem of the
-    same name, that every chi box (t0, each TOF) has lower < upper, and the search settings.
-
-    Parameters
-    ----------
-    p : TwoBodyProblem
-        The problem to check.
+    """A validated TwoBodyProblem from its plain-data dict (problem.definition_problem).
 
     Raises
     ------
-    ProblemError
-        For the first invalid field.
+    FieldError
+        For the first invalid field, named by its path.
     """
-    check_envelope(p, TWO_BODY, TWO_BODY_METHODS, "an interplanetary problem")
-    try:
-        ip = p.interplanetary
-    except (TypeError, ValueError) as exc:    # ProblemError is a ValueError
-        raise ProblemError(f"definition: {exc}") from None
-    if ip.name != p.name:
-        raise ProblemError(f"definition.name: {ip.name!r} differs from name {p.name!r}")
-    # the search needs a non-empty box (an epoch fixed by the user would be lo == hi)
-    boxes = [("t0_bounds_mjd2000", ip.t0_bounds_mjd2000)] + [
-        (f"tof_bounds_days[{k}]", b) for k, b in enumerate(ip.tof_bounds_days)]
-    for where, (lo, hi) in boxes:
-        if not lo < hi:
-            raise ProblemError(f"definition.{where}: empty interval [{lo}, {hi}]; the search "
-                               "needs lower < upper")
-    s = p.search
-    check_search(s, (("nlp_iterations", 0, 10000),))
-    number(s.nlp_max_wall_s, "search.nlp_max_wall_s", positive=True)
+    return definition_problem(TwoBodyProblem, data, _searchable)
