@@ -10,18 +10,23 @@ loader, added to the three tables below.
 """
 from __future__ import annotations
 
+import copy
 import json
+import os
 from typing import Callable
 
 import numpy as np
 
+from orbit_opt import schema
 from orbit_opt.cr3bp import work as cr3bp_work
-from orbit_opt.cr3bp.request import CR3BP, cr3bp_from_dict
+from orbit_opt.cr3bp import definition as cr3bp_definition
+from orbit_opt.cr3bp.request import CR3BP, CR3BPProblem, cr3bp_from_dict
 from orbit_opt.equinoctial import work as equinoctial_work
-from orbit_opt.equinoctial.problem import MEE, problem_from_dict
+from orbit_opt.equinoctial.problem import MEE, Problem, problem_from_dict
 from orbit_opt.errors import ProblemError
+from orbit_opt.interplanetary import problem as interplanetary_problem
 from orbit_opt.interplanetary import work as interplanetary_work
-from orbit_opt.interplanetary.request import TWO_BODY, two_body_from_dict
+from orbit_opt.interplanetary.request import TWO_BODY, TwoBodyProblem, two_body_from_dict
 from orbit_opt.kinds import JobKind, JobResult, Route, RowKind, RowResult
 
 LOADERS: dict[str, Callable] = {MEE: problem_from_dict, TWO_BODY: two_body_from_dict,
@@ -72,18 +77,25 @@ def any_problem_from_dict(data: dict):
     ProblemError
         On any invalid field; the message names it.
     """
+    if isinstance(data, dict) and data.get("dynamics") == MEE:
+        data = {k: v for k, v in data.items() if k != "dynamics"}   # the default, named
     if isinstance(data, dict) and data.get("dynamics", MEE) in LOADERS:
         return LOADERS[data.get("dynamics", MEE)](data)
     return problem_from_dict(data)
 
 
-def load_problem_file(path: str):
-    """A problem of any dynamics from a YAML (.yaml/.yml) or JSON file.
+def problem_from_text(text: str, fmt: str = "yaml", base_dir: str | None = None):
+    """A problem of any dynamics from a problem file's content.
 
     Parameters
     ----------
-    path : str
-        The file; the suffix .yaml or .yml selects YAML, anything else is read as JSON.
+    text : str
+        The file's content: YAML (which reads JSON too) or JSON.
+    fmt : str, optional
+        "yaml" or "json".
+    base_dir : str, optional
+        The directory relative file paths inside the problem (SPK kernels) are taken from:
+        the file's own directory; None: the current directory.
 
     Returns
     -------
@@ -93,19 +105,120 @@ def load_problem_file(path: str):
     Raises
     ------
     ProblemError
-        On invalid JSON or any invalid field.
+        On text that does not parse, or any invalid field; the message names the field and,
+        for YAML, the line it stands on.
+    """
+    data, line_of = schema.parse_text(text, fmt)
+    if base_dir is not None:
+        data = _kernels_from(data, base_dir)
+    try:
+        return any_problem_from_dict(data)
+    except ProblemError as exc:
+        raise schema.with_line(exc, line_of) from None
+
+
+def load_problem_file(path: str):
+    """A problem of any dynamics from a YAML (.yaml/.yml) or JSON file (problem_from_text,
+    with relative paths inside it taken from the file's directory).
+
+    Raises
+    ------
+    ProblemError
+        On invalid content, naming the field and the line.
     OSError
         When the file cannot be read.
     """
     with open(path) as fh:
         text = fh.read()
-    if path.endswith((".yaml", ".yml")):
-        import yaml  # only problem files need it
-        return any_problem_from_dict(yaml.safe_load(text))
-    try:
-        return any_problem_from_dict(json.loads(text))
-    except json.JSONDecodeError as exc:
-        raise ProblemError(f"problem: invalid JSON ({exc})")
+    fmt = "yaml" if path.endswith((".yaml", ".yml")) else "json"
+    return problem_from_text(text, fmt, os.path.dirname(os.path.abspath(path)))
+
+
+def _kernels_from(data, base_dir: str):
+    """data with each body's relative SPK kernel path made absolute from base_dir (the only
+    file paths a problem holds: interplanetary definitions' `bodies.<name>.spk.path`)."""
+    bodies = data.get("definition", {}).get("bodies") if isinstance(data, dict) \
+        and isinstance(data.get("definition"), dict) else None
+    if not isinstance(bodies, dict):
+        return data
+    data = copy.deepcopy(data)
+    for body in data["definition"]["bodies"].values():
+        spk = body.get("spk") if isinstance(body, dict) else None
+        if isinstance(spk, dict) and isinstance(spk.get("path"), str) \
+                and not os.path.isabs(spk["path"]):
+            spk["path"] = os.path.normpath(os.path.join(base_dir, spk["path"]))
+    return data
+
+
+def problem_document(problem) -> dict:
+    """A problem as the plain data of a problem file (problem_from_text reads it back): its
+    dict in field order, tuples as lists, an infinite bound as null.
+
+    Parameters
+    ----------
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        Any validated problem.
+
+    Returns
+    -------
+    dict
+        JSON- and YAML-safe, "dynamics" first.
+    """
+    d = json.loads(json.dumps(problem.to_dict()))
+    d.pop("dynamics", None)
+    if isinstance(d.get("definition"), dict) and d["definition"].get("name") == d["name"]:
+        del d["definition"]["name"]          # taken from the problem's name
+    return {"dynamics": dynamics_of(problem), **d}
+
+
+# the problem type of each dynamics, and the module whose DEFINITION types its definition
+_TYPES = {MEE: (Problem, None), TWO_BODY: (TwoBodyProblem, interplanetary_problem),
+          CR3BP: (CR3BPProblem, cr3bp_definition)}
+
+
+def json_schema(dynamics: str) -> dict:
+    """The JSON Schema of a dynamics' problem files, from the same declarations that
+    validate them (paper 001's with the definition section's own schema in place).
+
+    Parameters
+    ----------
+    dynamics : str
+        A key of LOADERS.
+
+    Returns
+    -------
+    dict
+        A JSON Schema (draft 2020-12, as pydantic writes it).
+    """
+    cls, definition = _TYPES[dynamics]
+    out = schema.json_schema(cls)
+    out["properties"]["dynamics"] = {"const": dynamics, "default": dynamics,
+                                     "description": "Which dynamics (this file's schema)."}
+    if definition is not None:
+        inner = schema.json_schema(definition.DEFINITION)
+        out.setdefault("$defs", {}).update(inner.pop("$defs", {}))
+        inner["description"] = out["properties"]["definition"].get("description", "")
+        out["properties"]["definition"] = inner
+    return out
+
+
+def derived_values(problem) -> dict:
+    """The values a problem's definition leaves out and its dynamics derives from the rest
+    (e.g. a halo's phase bounds: one period), by definition key; {} when none are.
+
+    Parameters
+    ----------
+    problem : Problem | TwoBodyProblem | CR3BPProblem
+        A validated problem.
+
+    Returns
+    -------
+    dict
+        Key -> value, in the units of the field it fills.
+    """
+    _, definition = _TYPES[dynamics_of(problem)]
+    fn = getattr(definition, "derived_values", None)
+    return fn(problem.definition) if fn is not None else {}
 
 
 def _kind(table: dict, kind: str, problem, where: str):

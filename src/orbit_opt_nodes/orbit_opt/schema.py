@@ -194,6 +194,38 @@ def with_line(exc: ProblemError, line_of) -> ProblemError:
     return FieldError(f"{exc} (line {line})", exc.path)
 
 
+def to_yaml(doc: dict, header: str = "") -> str:
+    """A problem document as YAML for people to edit: keys in field order, lists of numbers
+    on one line ([lower, upper]), `header` as leading comment lines.
+
+    Parameters
+    ----------
+    doc : dict
+        Plain data (registry.problem_document).
+    header : str, optional
+        Text put first, each line as a "# " comment.
+
+    Returns
+    -------
+    str
+        YAML that parse_text reads back to doc.
+    """
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    def short_list(dumper, data):
+        flow = all(not isinstance(x, (dict, list)) for x in data) or all(
+            isinstance(x, list) and all(not isinstance(y, (dict, list)) for y in x)
+            for x in data)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+    Dumper.add_representer(list, short_list)
+    body = yaml.dump(doc, Dumper=Dumper, sort_keys=False, width=100, allow_unicode=True)
+    lead = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    return lead + body
+
+
 def finite(x) -> bool:
     """Whether x is a finite int or float (not a bool)."""
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

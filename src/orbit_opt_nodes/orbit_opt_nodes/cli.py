@@ -1,8 +1,11 @@
 """orbit-opt: the command line, working without ros2cli.
 
   orbit-opt up [--evaluators N]        start the graph as child processes (Ctrl-C stops all)
-  orbit-opt request PROBLEM [--set k=v ...] [--json]
-  orbit-opt status [RUN_ID]            orbit-opt cancel RUN_ID      orbit-opt problems
+  orbit-opt request PROBLEM|FILE [--set k=v ...] [--json]
+  orbit-opt define FILE                validate a problem file and add it to the catalogue
+  orbit-opt problems [--show NAME]     the catalogue, or one problem as an editable file
+  orbit-opt status [RUN_ID]            orbit-opt cancel RUN_ID
+  orbit-opt export RESULT|RUN.mcap --format oem|csv
 """
 from __future__ import annotations
 
@@ -181,6 +184,52 @@ class _Client:
         self.rclpy.try_shutdown()
 
 
+def _is_file(problem: str) -> bool:
+    """A request names a problem file (rather than a catalogue entry) by its suffix."""
+    return problem.endswith((".yaml", ".yml", ".json"))
+
+
+def _load_file(path: str):
+    """The validated problem of a file, or SystemExit with the error (field and line)."""
+    from orbit_opt import registry
+    from orbit_opt.errors import ProblemError
+    try:
+        return registry.load_problem_file(path)
+    except OSError as exc:
+        raise SystemExit(f"orbit-opt: cannot read {path}: {exc.strerror}") from None
+    except ProblemError as exc:
+        raise SystemExit(f"orbit-opt: {path}: {exc}") from None
+
+
+def _define(c, path: str, timeout: float) -> str:
+    """Validate the file here (errors with their line), then store it in the graph's
+    catalogue; its relative kernel paths are sent resolved. Returns the problem's name."""
+    from orbit_opt import registry
+    from orbit_opt_msgs import srv as S
+
+    from . import common
+    p = _load_file(path)
+    text = json.dumps(registry.problem_document(p))
+    r = c.call(S.DefineProblem, f"{common.NS}/define_problem",
+               S.DefineProblem.Request(problem_file=text), timeout=timeout)
+    if not r.ok:
+        raise SystemExit(f"orbit-opt: {path}: refused: {r.error}")
+    return r.name
+
+
+def cmd_define(args) -> int:
+    if args.check:
+        p = _load_file(args.file)
+        print(p.name)
+        return 0
+    c = _Client()
+    try:
+        print(_define(c, args.file, args.service_timeout))
+        return 0
+    finally:
+        c.close()
+
+
 def cmd_request(args) -> int:
     from orbit_opt_msgs import msg as M
     from orbit_opt_msgs import srv as S
@@ -188,6 +237,8 @@ def cmd_request(args) -> int:
     from . import common, convert
     c = _Client()
     try:
+        if _is_file(args.problem):
+            args.problem = _define(c, args.problem, args.service_timeout)
         last = {}
         c.node.create_subscription(M.Convergence, f"{common.NS}/convergence",
                                    lambda m: last.__setitem__(m.run_id, m), common.STREAM)
@@ -327,6 +378,8 @@ def cmd_cancel(args) -> int:
 
 
 def cmd_problems(args) -> int:
+    if args.show or args.schema:
+        return _show(args)
     from orbit_opt_msgs import srv as S
 
     from . import common
@@ -338,6 +391,32 @@ def cmd_problems(args) -> int:
         return 0
     finally:
         c.close()
+
+
+def _show(args) -> int:
+    """A built-in problem as an editable YAML file, or the JSON Schema of a dynamics' files."""
+    from orbit_opt import catalogue, registry, schema
+    if args.schema:
+        if args.schema not in registry.LOADERS:
+            print(f"orbit-opt: unknown dynamics {args.schema!r}; expected one of "
+                  f"{', '.join(registry.LOADERS)}", file=sys.stderr)
+            return 2
+        print(json.dumps(registry.json_schema(args.schema), indent=2))
+        return 0
+    found = [p for p in catalogue.builtin_all() if p.name == args.show]
+    if not found:
+        print(f"orbit-opt: no built-in problem {args.show!r} (orbit-opt problems lists them)",
+              file=sys.stderr)
+        return 2
+    p = found[0]
+    header = (f"{p.name}: a problem file (docs/problem-files.md); edit it, give it a name of "
+              f"your own,\nthen `orbit-opt request FILE`.")
+    derived = registry.derived_values(p)
+    if derived:
+        header += "\nDerived from the definition while left out (set one to fix it):\n" + \
+            "\n".join(f"  definition.{k}: {json.dumps(v)}" for k, v in derived.items())
+    print(schema.to_yaml(registry.problem_document(p), header=header), end="")
+    return 0
 
 
 def cmd_report(args) -> int:
@@ -390,7 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "installed config/orbit_opt.yaml); the options above override it")
     up.set_defaults(fn=cmd_up)
     rq = sub.add_parser("request", help="request a transfer and follow it to the result")
-    rq.add_argument("problem")
+    rq.add_argument("problem", help="a catalogue name, or a problem file (.yaml/.yml/.json), "
+                                    "which is defined first")
     rq.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override a setting, e.g. de.max_generations=5 (repeatable)")
     rq.add_argument("--json", action="store_true", help="print the result as one JSON line last")
@@ -404,7 +484,16 @@ def build_parser() -> argparse.ArgumentParser:
     ca = sub.add_parser("cancel", help="cancel a run")
     ca.add_argument("run_id")
     ca.set_defaults(fn=cmd_cancel)
+    df = sub.add_parser("define", help="validate a problem file and add it to the catalogue")
+    df.add_argument("file")
+    df.add_argument("--check", action="store_true",
+                    help="validate only, here, without the graph")
+    df.add_argument("--service-timeout", type=float, default=60.0)
+    df.set_defaults(fn=cmd_define)
     pr = sub.add_parser("problems", help="list the problem catalogue")
+    pr.add_argument("--show", metavar="NAME", help="print a built-in problem as a problem file")
+    pr.add_argument("--schema", metavar="DYNAMICS",
+                    help="print the JSON Schema of a dynamics' problem files")
     pr.set_defaults(fn=cmd_problems)
     rp = sub.add_parser("report", help="figures and summary of a run, from its MCAP log")
     rp.add_argument("log")

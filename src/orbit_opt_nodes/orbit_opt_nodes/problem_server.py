@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from orbit_opt import catalogue
+from orbit_opt import catalogue, registry
 
 from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
@@ -31,7 +31,10 @@ class ProblemServer(Node):
 
     @common.guarded("invalid problem")
     def on_define(self, req, resp):
-        p = convert.problem_from_msg(req.problem)
+        if req.problem_file.strip():
+            p = registry.problem_from_text(req.problem_file)
+        else:
+            p = convert.problem_from_msg(req.problem)
         resp.name = p.name
         if req.validate_only:
             resp.ok = True

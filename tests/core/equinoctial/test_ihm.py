@@ -76,7 +76,7 @@ def test_validation_names_the_field(path, value, field):
 def test_unknown_fields_and_parameters_are_rejected():
     d = _global_dict()
     d["spacecraft"]["isp_s"] = 300
-    with pytest.raises(ProblemError, match="spacecraft: unknown field"):
+    with pytest.raises(ProblemError, match=r"spacecraft\.isp_s: unknown field"):
         problem_from_dict(d)
     d = _global_dict()
     d["bounds"]["lambda6_0"] = [-1, 1]

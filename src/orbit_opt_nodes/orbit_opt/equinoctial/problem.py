@@ -10,7 +10,7 @@ import json
 from dataclasses import asdict, field
 from typing import Annotated, ClassVar, Literal
 
-from pydantic import Field
+from pydantic import AfterValidator, Field
 from pydantic.dataclasses import dataclass
 
 from orbit_opt.constants import MU_EARTH_KM3_S2
@@ -77,6 +77,8 @@ class Spacecraft:
 
 
 Tolerance = Annotated[Finite, Field(ge=1e-16, le=1e-4)]
+# a chi box [lower, upper] kept as a list, the form the wire and the stored records have
+ChiBox = Annotated[Box, AfterValidator(list)]
 
 
 @dataclass(config=SECTION)
@@ -164,7 +166,7 @@ class Problem:
     """The target orbit."""
     spacecraft: Spacecraft
     """T_max [N], m0 [kg], c [m/s]."""
-    bounds: dict[str, Box]
+    bounds: dict[str, ChiBox]
     """chi name -> [lower, upper] for every name of PARAMETER_NAMES (the DE box, eq. 26):
     lambda1_0..lambda5_0 and lambda7_0 canonical, x6_0_rad [rad], tf_s [s] (lower > 0)."""
     description: str = ""
