@@ -25,7 +25,7 @@ from scipy.optimize import least_squares
 from orbit_opt.dynamics.equinoctial import PAR_C, PAR_THROTTLE, PAR_U_MAX
 from orbit_opt.equinoctial.cost import Evaluation, TransferEvaluator
 from orbit_opt.equinoctial.problem import Problem
-from orbit_opt.propagation import equinoctial_integrators
+from orbit_opt.propagation import equinoctial_integrators, stepping
 from orbit_opt.propagation.equinoctial import GuardSettings
 
 _TIME_LIMIT = hy.taylor_outcome.time_limit
@@ -156,7 +156,7 @@ class StructuredShooting:
             # far narrower than the arc
             ends = (b - a) * np.geomspace(1e-7, 0.02, 40)
             grid = np.unique(np.r_[np.linspace(a, b, points_per_arc), a + ends, b - ends])
-            out = ta.propagate_grid(grid, max_steps=self.max_steps)
+            out = stepping.propagate_grid(ta, grid, self.max_steps)
             ys = out[-1]
             if ys.shape[0] != len(grid):
                 return (k, float("nan"), float("nan"))

@@ -34,7 +34,7 @@ from orbit_opt.equinoctial.fixed_structure import (
     trace_tf_arclength,
 )
 from orbit_opt.equinoctial.problem import Problem
-from orbit_opt.propagation import equinoctial_integrators
+from orbit_opt.propagation import equinoctial_integrators, stepping
 from orbit_opt.propagation.equinoctial import GuardSettings
 
 _TIME_LIMIT = hy.taylor_outcome.time_limit
@@ -105,7 +105,7 @@ class MinTimeShooting:
         ta.time = 0.0
         ta.state[:] = self.initial_state(z)
         if grid_tu is not None:
-            out = ta.propagate_grid(np.asarray(grid_tu, float), max_steps=self.max_steps)
+            out = stepping.propagate_grid(ta, grid_tu, self.max_steps)
             return out[-1] if out[0] == _TIME_LIMIT else None
         oc = ta.propagate_until(tf, max_steps=self.max_steps)[0]
         if oc != _TIME_LIMIT or not np.all(np.isfinite(ta.state)):

@@ -225,7 +225,7 @@ class LegPropagator:
             yg = None
         else:
             tg = np.unique(np.concatenate([[0.0], np.asarray(t_grid, float), [tf]]))
-            oc, _, _, _, _, yg_all = ta.propagate_grid(tg, max_steps=self.max_steps)
+            oc, _, _, _, _, yg_all = stepping.propagate_grid(ta, tg, self.max_steps)
             keep = np.isin(tg, np.asarray(t_grid, float))
             yg = yg_all[keep]
         y = np.array(ta.state)
