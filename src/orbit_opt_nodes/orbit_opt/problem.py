@@ -94,18 +94,15 @@ class SearchSettings:
     ranking agrees with the fuel-optimal m_f, Spearman 0.905, and ranks the best point first),
     then the full route on the `candidates` best distinct rows.
     """
-    population: Annotated[Int, Field(ge=5, le=2000)] = 16
-    """DE population size."""
-    generations: Annotated[Int, Field(ge=0, le=100000)] = 8
-    """DE generations after the initial population."""
-    f: Annotated[Finite, Field(gt=0, le=2)] = 0.8
-    """DE mutation factor F."""
-    cr: Annotated[Finite, Field(ge=0, le=1)] = 0.7
-    """DE crossover probability CR."""
-    seed: Annotated[Int, Field(ge=0, le=2**31 - 1)] = 1
-    """Seed of the DE's generator."""
-    candidates: Annotated[Int, Field(ge=1, le=100)] = 2
-    """Distinct best rows that get the full route."""
+    # descriptions as Field(description=...): subclasses inherit these, not docstrings
+    population: Annotated[Int, Field(ge=5, le=2000, description="DE population size.")] = 16
+    generations: Annotated[Int, Field(ge=0, le=100000, description=(
+        "DE generations after the initial population."))] = 8
+    f: Annotated[Finite, Field(gt=0, le=2, description="DE mutation factor F.")] = 0.8
+    cr: Annotated[Finite, Field(ge=0, le=1, description="DE crossover probability CR.")] = 0.7
+    seed: Annotated[Int, Field(ge=0, le=2**31 - 1, description="Seed of the DE's generator.")] = 1
+    candidates: Annotated[Int, Field(ge=1, le=100, description=(
+        "Distinct best rows that get the full route."))] = 2
 
 
 @dataclass(config=SECTION)
@@ -115,14 +112,13 @@ class DefinitionProblem:
     the method. Each dynamics' subclass adds `search` (its SearchSettings) and `dynamics`,
     and validates the definition against its own schema (DEFINITION).
     """
-    name: Name
-    """The problem's name (letters, digits and - _ .)."""
-    definition: dict
-    """The transfer itself: the dynamics' definition section."""
-    description: str = ""
-    """Free text."""
-    method: Literal["auto", "multistep"] = "auto"
-    """How to solve it: both are the multistep route (energy-optimal DE, smoothing, NLP)."""
+    name: Annotated[Name, Field(description="The problem's name (letters, digits and - _ .).")]
+    definition: Annotated[dict, Field(description="The transfer itself: the dynamics' "
+                                                  "definition section.")]
+    description: Annotated[str, Field(description="Free text.")] = ""
+    method: Annotated[Literal["auto", "multistep"], Field(description=(
+        "How to solve it: both are the multistep route (energy-optimal DE, smoothing, "
+        "NLP)."))] = "auto"
 
     def to_dict(self) -> dict:
         """The problem as plain data (envelope_from_dict's input): a dict of every field, search

@@ -18,8 +18,8 @@ from typing import Callable
 import numpy as np
 
 from orbit_opt import schema
-from orbit_opt.cr3bp import work as cr3bp_work
 from orbit_opt.cr3bp import definition as cr3bp_definition
+from orbit_opt.cr3bp import work as cr3bp_work
 from orbit_opt.cr3bp.request import CR3BP, CR3BPProblem, cr3bp_from_dict
 from orbit_opt.equinoctial import work as equinoctial_work
 from orbit_opt.equinoctial.problem import MEE, Problem, problem_from_dict
@@ -95,7 +95,8 @@ def problem_from_text(text: str, fmt: str = "yaml", base_dir: str | None = None)
         "yaml" or "json".
     base_dir : str, optional
         The directory relative file paths inside the problem (SPK kernels) are taken from:
-        the file's own directory; None: the current directory.
+        the file's own directory; None: this process's current directory (a graph's
+        evaluators on other hosts need the kernel at the same absolute path).
 
     Returns
     -------
@@ -109,8 +110,7 @@ def problem_from_text(text: str, fmt: str = "yaml", base_dir: str | None = None)
         for YAML, the line it stands on.
     """
     data, line_of = schema.parse_text(text, fmt)
-    if base_dir is not None:
-        data = _kernels_from(data, base_dir)
+    data = _kernels_from(data, base_dir or os.getcwd())
     try:
         return any_problem_from_dict(data)
     except ProblemError as exc:
@@ -192,8 +192,10 @@ def json_schema(dynamics: str) -> dict:
     """
     cls, definition = _TYPES[dynamics]
     out = schema.json_schema(cls)
-    out["properties"]["dynamics"] = {"const": dynamics, "default": dynamics,
-                                     "description": "Which dynamics (this file's schema)."}
+    props = {k: v for k, v in out["properties"].items() if k != "dynamics"}
+    out["properties"] = {"dynamics": {"const": dynamics, "default": dynamics,
+                                      "description": "Which dynamics (this file's schema)."},
+                         **props}
     if definition is not None:
         inner = schema.json_schema(definition.DEFINITION)
         out.setdefault("$defs", {}).update(inner.pop("$defs", {}))

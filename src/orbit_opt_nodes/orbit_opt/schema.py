@@ -8,6 +8,8 @@ the error messages all come from those declarations.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import math
 from typing import Annotated, Any
@@ -117,7 +119,40 @@ def validate(target, data, where: tuple = ()):
         loc = tuple(where) + tuple(p for p in err["loc"] if isinstance(p, int) or (
             isinstance(p, str) and not p.startswith(("function-", "tagged-union"))
             and "[" not in p))
+        inner = (err.get("ctx") or {}).get("error")
+        if isinstance(inner, FieldError):
+            # a check spanning fields (a validator, __post_init__) names its field below the
+            # failing section: ("nodes", 1) + ("rp_bounds_km",) -> "nodes[1].rp_bounds_km"
+            loc += inner.path
+            raise FieldError(f"{path_of(loc) or 'problem'}: {_detail(inner)}", loc) from None
         raise FieldError(f"{path_of(loc) or 'problem'}: {_message(err)}", loc) from None
+
+
+def _detail(exc: FieldError) -> str:
+    """exc's message without its own leading "<path>: "."""
+    text, lead = str(exc), path_of(exc.path)
+    return text[len(lead) + 2:] if lead and text.startswith(lead + ": ") else text
+
+
+def checked(where: str = ""):
+    """Class decorator for a pydantic dataclass: direct construction (cls(...),
+    dataclasses.replace) raises FieldError naming the field, under `where`, instead of
+    pydantic's ValidationError (validation from plain data goes through validate())."""
+    def wrap(cls):
+        init = cls.__init__
+        names = [f.name for f in dataclasses.fields(cls)]
+        prefix = (where,) if where else ()
+
+        @functools.wraps(init)
+        def __init__(self, *args, **kwargs):
+            try:
+                init(self, *args, **kwargs)
+            except ValidationError:
+                validate(cls, {**dict(zip(names, args)), **kwargs}, prefix)
+                raise
+        cls.__init__ = __init__
+        return cls
+    return wrap
 
 
 def json_schema(target) -> dict:
@@ -157,9 +192,10 @@ def parse_text(text: str, fmt: str) -> tuple[Any, Any]:
             raise ProblemError(f"problem: invalid JSON at line {exc.lineno}, column "
                                f"{exc.colno}: {exc.msg}") from None
     import yaml  # only problem files need it
+    loader = _yaml_loader(yaml)
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
+        root = yaml.compose(text, Loader=loader)
+        data = yaml.load(text, Loader=loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -184,6 +220,21 @@ def parse_text(text: str, fmt: str) -> tuple[Any, Any]:
             node = nxt
         return line
     return data, line_of
+
+
+def _yaml_loader(yaml):
+    """PyYAML's safe loader, reading numbers as YAML 1.2 does: PyYAML (YAML 1.1) takes 1e11
+    or 1.3e11, without a sign in the exponent, for text, which a GM written that way is not."""
+    class Loader(yaml.SafeLoader):
+        pass
+    import re
+    Loader.yaml_implicit_resolvers = {k: list(v) for k, v in
+                                      yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+        list("-+0123456789."))
+    return Loader
 
 
 def with_line(exc: ProblemError, line_of) -> ProblemError:

@@ -6,46 +6,32 @@ and keep their own `spacecraft` section (equinoctial.problem), which is also the
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from pydantic.dataclasses import dataclass
 
 from orbit_opt.constants import G0_M_S2
-from orbit_opt.errors import ProblemError
+from orbit_opt.schema import SECTION, Positive, checked
 
 
-@dataclass(frozen=True)
+@checked("spacecraft")
+@dataclass(config=SECTION, frozen=True)
 class Spacecraft:
     """Initial mass m0 [kg], maximum thrust T_max [N] and specific impulse Isp [s] with the
     standard gravity g0 [m/s^2] it is quoted with; c = Isp g0 is the exhaust velocity.
 
-    Parameters
-    ----------
-    m0_kg : float
-        Initial mass m0 [kg].
-    thrust_n : float
-        Maximum thrust T_max [N].
-    isp_s : float
-        Specific impulse Isp [s].
-    g0_m_s2 : float, optional
-        Standard gravity the Isp is quoted with [m/s^2]; default G0_M_S2 = 9.80665.
-
     Raises
     ------
     ProblemError
-        When a field is not a positive finite number (a bool is not a number here).
+        (schema.FieldError) when a field is not a positive finite number (a bool or a string
+        is not a number here), naming it: "spacecraft.thrust_n: ...".
     """
-    m0_kg: float
-    thrust_n: float
-    isp_s: float
-    g0_m_s2: float = G0_M_S2
-
-    def __post_init__(self):
-        for name in ("m0_kg", "thrust_n", "isp_s", "g0_m_s2"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v <= 0:
-                raise ProblemError(f"spacecraft.{name} must be a positive finite number, "
-                                   f"got {v!r}")
+    m0_kg: Positive
+    """Initial mass m0 [kg]."""
+    thrust_n: Positive
+    """Maximum thrust T_max [N]."""
+    isp_s: Positive
+    """Specific impulse Isp [s]."""
+    g0_m_s2: Positive = G0_M_S2
+    """Standard gravity the Isp is quoted with [m/s^2]; default 9.80665."""
 
     @property
     def exhaust_velocity_m_s(self) -> float:

@@ -18,6 +18,8 @@ import sys
 import time
 import uuid
 
+from . import export_cmd
+
 HERE = os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0] else __file__))
 
 
@@ -503,6 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     rn.add_argument("--dir", default="runs")
     rn.add_argument("--json", action="store_true")
     rn.set_defaults(fn=cmd_runs)
+    export_cmd.add_parser(sub)
     return ap
 
 

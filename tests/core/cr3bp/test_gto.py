@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from cr3bp_reference import gto_def, problem_of, stored_gto, z_of
 
 from orbit_opt.cr3bp import EARTH_MOON, spiral, store
 from orbit_opt.cr3bp.definition import from_definition, to_definition
@@ -16,8 +17,6 @@ from orbit_opt.cr3bp.omega_search import OmegaSearchOptions, search_omega
 from orbit_opt.cr3bp.problem import HaloToHaloProblem
 from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
 from orbit_opt.spacecraft import Spacecraft
-
-from cr3bp_reference import gto_def, problem_of, stored_gto, z_of
 
 C = EARTH_MOON
 MU = C.mu
@@ -175,7 +174,7 @@ def test_gto_definition_round_trip():
     (dict(departure__tau_max=400.0), "departure.tau_max"),
     (dict(departure__energy="potential"), "departure.energy"),
     (dict(departure__type="circular"), "departure.type"),
-    (dict(departure__inclination=0.3), "departure: unknown field"),
+    (dict(departure__inclination=0.3), "departure.inclination: unknown field"),
     (dict(tau_s_bounds=[0.0, 30.0]), "tau_s_bounds"),
     (dict(tau_s_bounds=[5.0, 1.0]), "tau_s_bounds"),
     (dict(tof_days=[10.0, float("inf")]), "tof_days"),

@@ -6,15 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from cr3bp_reference import check_stored, problem_of, stored_gto, z_of
 
 from orbit_opt.cr3bp import EARTH_MOON, spiral, store
-from orbit_opt.verify.cr3bp import check_record
+from orbit_opt.cr3bp.definition import from_definition, to_definition
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
-from orbit_opt.cr3bp.definition import from_definition, to_definition
-
-from cr3bp_reference import problem_of, stored_gto, z_of
-from cr3bp_reference import check_stored
+from orbit_opt.verify.cr3bp import check_record
 
 C = EARTH_MOON
 KM_S = C.time_s / C.length_km           # 1 km/s in L/TU
@@ -193,7 +191,7 @@ def test_a_given_kick_and_the_kick_in_chi_conflict():
     assert str(e.value).startswith("departure.dv0_kick"), str(e.value)
     with pytest.raises(ValueError, match="dv0_in_chi"):
         GtoToHaloProblem(dv0_in_chi="true", dv0_bounds_km_s=(0.0, 0.1))
-    with pytest.raises(ValueError, match="dv0_in_chi needs the kick"):
+    with pytest.raises(ValueError, match="dv0_in_chi: needs the kick"):
         GtoToHaloProblem(dv0_in_chi=True)
     from orbit_opt import catalogue
     from orbit_opt.errors import ProblemError

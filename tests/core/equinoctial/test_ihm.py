@@ -8,11 +8,11 @@ import pytest
 from orbit_opt import catalogue
 from orbit_opt.equinoctial.archive import Archive
 from orbit_opt.equinoctial.cost import J_PENALTY, TransferEvaluator
-from orbit_opt.search.de import DifferentialEvolution
-from orbit_opt.errors import ProblemError
-from orbit_opt.registry import any_problem_from_dict
 from orbit_opt.equinoctial.problem import problem_from_dict, problem_from_json
+from orbit_opt.errors import ProblemError
 from orbit_opt.propagation.status import Status
+from orbit_opt.registry import any_problem_from_dict
+from orbit_opt.search.de import DifferentialEvolution
 
 
 def _global_dict():
@@ -198,8 +198,8 @@ def test_archive_keeps_distinct_converged_solutions():
 
 
 def test_candidates_are_distinct_and_spread_over_ranks():
-    from orbit_opt.search.de import Generation
     from orbit_opt.equinoctial.campaign import distinct_candidates
+    from orbit_opt.search.de import Generation
     rng = np.random.default_rng(1)
     pop = rng.random((50, 8))
     pop[10] = pop[3] + 1e-6          # a near-duplicate of a better individual
@@ -215,8 +215,8 @@ def test_candidates_are_distinct_and_spread_over_ranks():
 
 
 def test_pooled_snapshots_keep_the_spread_of_a_collapsed_population():
-    from orbit_opt.search.de import Generation
     from orbit_opt.equinoctial.campaign import distinct_candidates, pooled
+    from orbit_opt.search.de import Generation
     rng = np.random.default_rng(2)
     collapsed = np.tile(rng.random(8), (50, 1))          # the last generation: one point
     final = Generation(3000, collapsed, np.full(50, 0.1), 0, 0)

@@ -2,26 +2,51 @@
 settings measured to reach their optima."""
 from __future__ import annotations
 
-from orbit_opt.cr3bp.definition import to_definition
-from orbit_opt.cr3bp.gto import GtoToHaloProblem
-from orbit_opt.cr3bp.problem import CircularToHaloProblem, HaloToHaloProblem
+import math
+
 from orbit_opt.cr3bp.request import CR3BP
+
+
+def _halo(point: str) -> dict:
+    """The paper's A_z = 8000 km halo about `point` (north branch)."""
+    return dict(libration_point=point, az_km=8000.0, branch="north")
 
 
 def catalogue_entries() -> list[dict]:
     """Paper 001 section 5.5's Earth-Moon cases from their search spaces (no first guess),
     as catalogue dicts (cr3bp.request.cr3bp_from_dict's input).
 
+    The definitions give what the paper's tables give; the halo phase bounds the tables set
+    to one period [0, T_h] of their halo (Tables 5, 7, 9), and Table 7's tau_s box [0, tau_max],
+    are left out, so they are derived from the definition as it stands (after any override,
+    e.g. of the halo).
+
     Returns
     -------
     list of dict
-        name, definition (definition.to_definition), dynamics "cr3bp", the search settings
+        name, definition (cr3bp.definition's schema), dynamics "cr3bp", the search settings
         measured to reach the optimum, and a description, for L1 -> L2 halo, circular -> L1
         halo and GTO -> L1 halo.
     """
-    l1l2 = to_definition(HaloToHaloProblem(name="paper001-l1halo-l2halo"))
-    circ = to_definition(CircularToHaloProblem(name="paper001-circular-l1halo"))
-    gto = to_definition(GtoToHaloProblem(name="paper001-gto-l1halo"))
+    # Table 9: 1000 kg, 0.5 N, 3000 s, L1 -> L2 8000 km, TOF [5, 35] d, tau_h1 and tau_h2 in
+    # [0, T_h] (derived)
+    l1l2 = dict(type="halo_to_halo", name="paper001-l1halo-l2halo",
+                spacecraft=dict(m0_kg=1000.0, thrust_n=0.5, isp_s=3000.0),
+                departure=_halo("L1"), arrival=_halo("L2"), tof_days=[5.0, 35.0])
+    # Table 5: 1500 kg, 0.33 N, 3800 s, r0 125 000 km, TOF [30, 50] d, tau_h in [0, T_h]
+    # (derived); Omega, i, theta over their whole ranges (given: they depend on nothing)
+    circ = dict(type="circular_to_halo", name="paper001-circular-l1halo",
+                spacecraft=dict(m0_kg=1500.0, thrust_n=0.33, isp_s=3800.0), r0_km=125000.0,
+                arrival=_halo("L1"), tof_days=[30.0, 50.0], omega_bounds=[0.0, 2.0 * math.pi],
+                inc_bounds=[-math.pi / 2, math.pi / 2], theta_bounds=[0.0, 2.0 * math.pi])
+    # Table 7: 1000 kg, 0.5 N, 3000 s, GTO perigee 400 km (apogee: the GEO radius), omega
+    # searched over a tau_max = 18.39 TU spiral, TOF [10, 35] d, tau_s in [0, tau_max] and
+    # tau_h in [0, T_h] (both derived), 4 shooting segments
+    gto = dict(type="gto_to_halo", name="paper001-gto-l1halo",
+               spacecraft=dict(m0_kg=1000.0, thrust_n=0.5, isp_s=3000.0),
+               departure=dict(type="gto", perigee_altitude_km=400.0, apogee_radius_km=42164.0,
+                              omega=None, tau_max=18.39, energy="kepler"),
+               arrival=_halo("L1"), tof_days=[10.0, 35.0], segments=4)
     return [
         # trust box 0.0075 / 3 halvings: from the same bang-bang start 997.7910 kg in 166
         # NLP evaluations (9 s) against 997.7874 kg in 244 (23 s) with 0.005 / 6; 0.02 was

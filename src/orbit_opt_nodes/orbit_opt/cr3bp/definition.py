@@ -1,211 +1,352 @@
 """CR3BP transfer problems <-> their definition dicts (the problem file's and the wire's
-`definition`): spacecraft kg / N / s, halos by libration point and A_z km, TOF bounds in days,
-phases in TU, angles in rad. from_definition picks the problem type by `type`
-(halo_to_halo, circular_to_halo, gto_to_halo); every error names the field
-(`definition.departure.az_km: ...`).
+`definition`), declared once as a pydantic schema: DEFINITION, the union of the three types
+(halo_to_halo, circular_to_halo, gto_to_halo) picked by `type`; its JSON Schema is
+`pydantic.TypeAdapter(DEFINITION).json_schema()`. Units: spacecraft kg / N / s, halos by
+libration point and A_z km, TOF bounds in days, phases in TU, angles in rad, kicks in km/s.
+
+from_definition checks a definition against its type's schema (unknown keys, types, ranges,
+NaN, inverted bounds), then builds the problem, whose constructor keeps the physics checks (a
+halo solution for each A_z, radii outside the Earth and inside the Moon's distance, a spiral
+that does not burn the whole mass, a given kick inside its bounds); every error is a
+FieldError whose path is relative to the definition (("departure", "az_km")) and whose
+message starts with that dotted path ("departure.az_km: ...").
+
+A phase bound the definition leaves out (or gives as null) is derived from the definition as
+it stands: tau_h1_bounds / tau_h2_bounds / tau_h_bounds = one period [0, T_h] of their halo,
+tau_s_bounds = [0, tau_max]. The definition keeps only what was given (to_definition writes
+only that back); derived_values(d) lists what was derived, with its value.
 """
 from __future__ import annotations
 
-from orbit_opt.cr3bp.gto import GtoToHaloProblem
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import Field
+from pydantic.dataclasses import dataclass
+
+from orbit_opt.constants import G0_M_S2
+from orbit_opt.cr3bp.gto import (
+    GEO_RADIUS_KM,
+    TAU_MAX_TABLE7,
+    Energy,
+    GivenKick,
+    GtoOmega,
+    GtoToHaloProblem,
+    Segments,
+)
 from orbit_opt.cr3bp.problem import (
+    Branch,
     CircularToHaloProblem,
     HaloSpec,
     HaloToHaloProblem,
-    dv0_interval,
-    finite_number,
-    interval,
+    KickBounds,
+    LibrationPoint,
+    TofDays,
+    field_error,
 )
+from orbit_opt.schema import SECTION, Bool, Box, FieldError, Name, Positive, path_of, validate
 from orbit_opt.spacecraft import Spacecraft
 
-# ---- plain-data definitions (the pipeline's definition_json) ---------------------------------
-DEFINITION_TYPES = ("halo_to_halo", "circular_to_halo", "gto_to_halo")
 
-_GTO_KEYS = ("type", "perigee_altitude_km", "apogee_radius_km", "omega", "tau_max", "energy",
-             "dv0_kick")
+# ---- the schema ------------------------------------------------------------------------------
+@dataclass(config=SECTION, kw_only=True)
+class Halo:
+    """A halo orbit of the Earth-Moon CR3BP about L1 or L2 (cr3bp.halo's convention: tau_h = 0
+    at the reference x-z crossing, where |z| = A_z)."""
+    libration_point: LibrationPoint
+    """The libration point: "L1" or "L2"."""
+    az_km: Positive
+    """A_z [km]: |z| at the reference x-z crossing; it must have a halo solution (the L2
+    family ends near 29 000 km)."""
+    branch: Branch = "north"
+    """"north" (z = +A_z at the reference crossing) or "south" (z = -A_z)."""
 
-_SC_KEYS = ("m0_kg", "thrust_n", "isp_s")
 
-_HALO_KEYS = ("libration_point", "az_km", "branch")
+@dataclass(config=SECTION, kw_only=True)
+class GtoDeparture:
+    """A geostationary transfer orbit in the Earth-Moon plane (prograde), left at its perigee
+    by a tangential maximum-thrust spiral (paper 001 section 5.5.2, step 1)."""
+    type: Literal["gto"]
+    """The departure type: "gto"."""
+    perigee_altitude_km: Positive
+    """Perigee altitude over the Earth's radius R_E = 6378.137 km [km]."""
+    apogee_radius_km: Positive = GEO_RADIUS_KM
+    """Apogee radius [km], above the perigee radius and below the Earth-Moon distance
+    (default: the GEO radius)."""
+    omega: GtoOmega | None = None
+    """GTO orientation omega [rad] in [0, 2 pi] (synodic x axis to the apsidal line); null:
+    searched (the spiral's end energy after tau_max maximised)."""
+    tau_max: Positive = TAU_MAX_TABLE7
+    """Spiral length of the omega search [TU] (default: Table 7's tau_s upper bound); the
+    spiral must not burn the whole mass."""
+    energy: Energy = "kepler"
+    """The omega search's objective: "kepler" (geocentric two-body energy) or "jacobi"."""
+    dv0_kick: GivenKick | None = None
+    """A given perigee kick [dv0 km/s, alpha0 rad in [-pi, pi], delta0 rad in [-pi/2, pi/2]],
+    dv0 inside dv0_bounds_km_s (which must be on); null: searched with omega when the kick is
+    on."""
 
-def _prefixed(where: str, fn, *a, **kw):
-    """fn(*a, **kw) with a ValueError's message prefixed by the field path."""
-    try:
-        return fn(*a, **kw)
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
-    except TypeError as exc:
-        raise ValueError(f"{where}: {exc}") from None
 
-def _mapping(where, d, keys, required):
+@dataclass(config=SECTION, kw_only=True)
+class HaloToHaloDefinition:
+    """Paper 001 section 5.5.3: from a point of one halo (tau_h1) to a rendezvous with a
+    point of another (tau_h2); chi = (TOF, tau_h1, tau_h2)."""
+    type: Literal["halo_to_halo"]
+    """The definition type: "halo_to_halo"."""
+    name: Name | None = None
+    """The transfer's name; absent: the problem's name (filled in on load)."""
+    spacecraft: Spacecraft
+    """m0 [kg], T_max [N], Isp [s] (and g0 [m/s^2])."""
+    departure: Halo
+    """The departure halo."""
+    arrival: Halo
+    """The arrival halo."""
+    tof_days: TofDays
+    """Time-of-flight bounds [d], 0 < lower < upper."""
+    tau_h1_bounds: Box | None = None
+    """Bounds of the departure phase tau_h1 [TU]; absent or null: derived, one period
+    [0, T_h] of the departure halo."""
+    tau_h2_bounds: Box | None = None
+    """Bounds of the arrival phase tau_h2 [TU]; absent or null: derived, one period [0, T_h]
+    of the arrival halo."""
+
+
+@dataclass(config=SECTION, kw_only=True)
+class CircularToHaloDefinition:
+    """Paper 001 section 5.5.1: from a geocentric circular orbit of radius r0 (node Omega,
+    inclination i and argument of latitude theta free) to a halo point (tau_h); chi = (TOF,
+    Omega, i, theta, tau_h) [+ the optional initial kick (dv0, alpha0, delta0)]."""
+    type: Literal["circular_to_halo"]
+    """The definition type: "circular_to_halo"."""
+    name: Name | None = None
+    """The transfer's name; absent: the problem's name (filled in on load)."""
+    spacecraft: Spacecraft
+    """m0 [kg], T_max [N], Isp [s] (and g0 [m/s^2])."""
+    r0_km: Positive
+    """Radius of the circular orbit [km], outside the Earth (6378.137 km) and below the
+    Earth-Moon distance."""
+    arrival: Halo
+    """The arrival halo."""
+    tof_days: TofDays
+    """Time-of-flight bounds [d], 0 < lower < upper."""
+    omega_bounds: Box = (0.0, 2.0 * math.pi)
+    """Bounds of the node Omega [rad]."""
+    inc_bounds: Box = (-math.pi / 2, math.pi / 2)
+    """Bounds of the inclination i [rad]."""
+    theta_bounds: Box = (0.0, 2.0 * math.pi)
+    """Bounds of the argument of latitude theta [rad]."""
+    tau_h_bounds: Box | None = None
+    """Bounds of the arrival phase tau_h [TU]; absent or null: derived, one period [0, T_h]
+    of the arrival halo."""
+    dv0_bounds_km_s: KickBounds = (0.0, 0.0)
+    """Bounds of the initial kick's magnitude [km/s], within [0, 5]; [0, 0]: no kick. With
+    the kick on, chi gains (dv0 [km/s], alpha0 [rad], delta0 [rad]); the impulse costs no
+    low-thrust propellant."""
+
+
+@dataclass(config=SECTION, kw_only=True)
+class GtoToHaloDefinition:
+    """Paper 001 section 5.5.2: GTO -> tangential spiral (tau_s) -> fuel-optimal leg -> halo
+    point (tau_h); chi = (TOF, tau_s, tau_h) [+ the kick with dv0_in_chi]."""
+    type: Literal["gto_to_halo"]
+    """The definition type: "gto_to_halo"."""
+    name: Name | None = None
+    """The transfer's name; absent: the problem's name (filled in on load)."""
+    spacecraft: Spacecraft
+    """m0 [kg], T_max [N], Isp [s] (and g0 [m/s^2])."""
+    departure: GtoDeparture
+    """The GTO and its spiral."""
+    arrival: Halo
+    """The arrival halo."""
+    tof_days: TofDays
+    """Time-of-flight bounds of the leg after the spiral [d], 0 < lower < upper."""
+    tau_s_bounds: Box | None = None
+    """Bounds of the spiral's duration tau_s [TU], within [0, tau_max]; absent or null:
+    derived, [0, departure.tau_max]."""
+    tau_h_bounds: Box | None = None
+    """Bounds of the arrival phase tau_h [TU]; absent or null: derived, one period [0, T_h]
+    of the arrival halo."""
+    segments: Segments = 4
+    """Multiple-shooting segments of the leg, 1 to 32."""
+    dv0_bounds_km_s: KickBounds = (0.0, 0.0)
+    """Bounds of the perigee kick's magnitude [km/s], within [0, 5]; [0, 0]: no kick. The
+    impulse costs no low-thrust propellant."""
+    dv0_in_chi: Bool = False
+    """With the kick on: the kick (dv0 [km/s], alpha0 [rad], delta0 [rad]) in chi, optimised
+    by the NLP; false: fixed by step (1) (or given as departure.dv0_kick)."""
+
+
+_SCHEMAS = {"halo_to_halo": HaloToHaloDefinition, "circular_to_halo": CircularToHaloDefinition,
+            "gto_to_halo": GtoToHaloDefinition}
+DEFINITION_TYPES = tuple(_SCHEMAS)
+
+# The definition section: one of the three types, picked by `type`.
+DEFINITION = Annotated[Union[HaloToHaloDefinition, CircularToHaloDefinition,
+                             GtoToHaloDefinition], Field(discriminator="type")]
+
+# GtoToHaloProblem's fields that the definition holds under `departure`
+_GTO_DEPARTURE = ("perigee_altitude_km", "apogee_radius_km", "omega", "tau_max", "energy",
+                  "dv0_kick")
+
+
+# ---- definitions -> problems -----------------------------------------------------------------
+def _moved(exc: FieldError, path: tuple) -> FieldError:
+    """exc at another path (its text kept)."""
+    text, head = str(exc), path_of(exc.path) + ": "
+    return field_error(path, text[len(head):] if text.startswith(head) else text)
+
+
+def _section(d):
+    """d validated against its type's schema (the pydantic dataclass)."""
     if not isinstance(d, dict):
-        raise ValueError(f"{where}: expected a mapping, got {type(d).__name__}")
-    unknown = sorted(set(d) - set(keys))
-    if unknown:
-        raise ValueError(f"{where}: unknown field(s) {', '.join(unknown)}; expected "
-                         f"{', '.join(keys)}")
-    missing = [k for k in required if k not in d]
-    if missing:
-        raise ValueError(f"{where}: missing field(s) {', '.join(missing)}")
-    return d
+        raise FieldError(f"definition: expected a mapping, got {type(d).__name__}", ())
+    if "type" not in d:
+        raise field_error(("type",), f"missing field; expected one of "
+                                     f"{', '.join(DEFINITION_TYPES)}")
+    if d["type"] not in _SCHEMAS:
+        raise field_error(("type",), f"unknown {d['type']!r}; expected one of "
+                                     f"{', '.join(DEFINITION_TYPES)}")
+    return validate(_SCHEMAS[d["type"]], d)
 
-def _spacecraft_from(d, where="spacecraft"):
-    d = _mapping(where, d, _SC_KEYS + ("g0_m_s2",), _SC_KEYS)
-    for k, v in d.items():
-        _prefixed(f"{where}.{k}", finite_number, k, v)
-    return _prefixed(where, Spacecraft, **d)
 
-def _halo_from(d, where):
-    d = _mapping(where, d, _HALO_KEYS, ("libration_point", "az_km"))
-    return _prefixed(where, HaloSpec, **d)
+def _halo(h: Halo) -> HaloSpec:
+    return HaloSpec(h.libration_point, h.az_km, h.branch)
 
-def optional_definition_keys(d: dict) -> dict:
-    """Definition keys left out while off, with their "off" values, for this departure type
-    (so that `definition.<key>=...` overrides can switch them on).
 
-    Parameters
-    ----------
-    d : dict
-        A definition (its "type" is read).
+def _problem(s):
+    """The problem dataclass of a validated section (its constructor's FieldError moved to
+    the definition's path)."""
+    kw = dict(spacecraft=s.spacecraft, arrival=_halo(s.arrival),
+              tof_days=s.tof_days)
+    if s.name is not None:
+        kw["name"] = s.name
+    if s.type == "halo_to_halo":
+        cls = HaloToHaloProblem
+        kw.update(departure=_halo(s.departure), tau_h1_bounds=s.tau_h1_bounds,
+                  tau_h2_bounds=s.tau_h2_bounds)
+    elif s.type == "circular_to_halo":
+        cls = CircularToHaloProblem
+        kw.update(r0_km=s.r0_km, omega_bounds=s.omega_bounds, inc_bounds=s.inc_bounds,
+                  theta_bounds=s.theta_bounds, tau_h_bounds=s.tau_h_bounds,
+                  dv0_bounds_km_s=s.dv0_bounds_km_s)
+    else:
+        cls = GtoToHaloProblem
+        kw.update({k: getattr(s.departure, k) for k in _GTO_DEPARTURE},
+                  tau_s_bounds=s.tau_s_bounds, tau_h_bounds=s.tau_h_bounds,
+                  segments=s.segments, dv0_bounds_km_s=s.dv0_bounds_km_s,
+                  dv0_in_chi=s.dv0_in_chi)
+    try:
+        return cls(**kw)
+    except FieldError as exc:
+        path = exc.path
+        if cls is GtoToHaloProblem and path and path[0] in _GTO_DEPARTURE:
+            path = ("departure",) + path
+        raise _moved(exc, path) from None
+    except ValueError as exc:       # not expected: every check names its field
+        raise FieldError(f"definition: {exc}", ()) from None
 
-    Returns
-    -------
-    dict
-        gto_to_halo: dv0_bounds_km_s [0, 0] and dv0_in_chi False; circular_to_halo:
-        dv0_bounds_km_s [0, 0]; otherwise {}.
-    """
-    if d.get("type") == "gto_to_halo":
-        return {"dv0_bounds_km_s": [0.0, 0.0], "dv0_in_chi": False}
-    return {"dv0_bounds_km_s": [0.0, 0.0]} if d.get("type") == "circular_to_halo" else {}
 
 def from_definition(d: dict):
-    """HaloToHaloProblem, CircularToHaloProblem or GtoToHaloProblem from a plain dict (JSON),
-    the Earth-Moon system (EARTH_MOON constants). ValueError naming the field (dotted path) on
-    bad input.
-
-      {"type": "halo_to_halo", "name", "spacecraft": {m0_kg, thrust_n, isp_s},
-       "departure": {libration_point, az_km, branch}, "arrival": {...},
-       "tof_days": [lo, hi], "tau_h1_bounds": [lo, hi] | null, "tau_h2_bounds": ...}
-      {"type": "circular_to_halo", "name", "spacecraft", "r0_km", "arrival", "tof_days",
-       "omega_bounds", "inc_bounds", "theta_bounds" (rad), "tau_h_bounds" (TU) | null,
-       "dv0_bounds_km_s" (the initial kick's magnitude, km/s; absent or [0, 0] = none)}
-      {"type": "gto_to_halo", ...}: see _gto_from_definition.
+    """HaloToHaloProblem, CircularToHaloProblem or GtoToHaloProblem from a definition (plain
+    data: JSON / YAML), in the Earth-Moon system (EARTH_MOON constants).
 
     Parameters
     ----------
     d : dict
-        The definition (spacecraft kg / N / s, A_z km, TOF days, phases TU, angles rad).
+        The definition (DEFINITION's schema: spacecraft kg / N / s, A_z km, TOF days, phases
+        TU, angles rad, kicks km/s); a phase bound left out is derived from the rest.
 
     Returns
     -------
     HaloToHaloProblem | CircularToHaloProblem | GtoToHaloProblem
-        The validated problem (its halos computed).
+        The validated problem (its halos computed; `derived` names the bounds it derived).
 
     Raises
     ------
-    ValueError
-        On any unknown, missing or invalid field; the message starts with its dotted path.
+    FieldError
+        On any unknown, missing or invalid field, or a failed physics check: .path is the
+        field's path in the definition and the message starts with it as a dotted path
+        ("departure.az_km: no L2 halo of A_z = ... km (...)").
     """
-    if not isinstance(d, dict):
-        raise ValueError(f"definition: expected a mapping, got {type(d).__name__}")
-    kind = d.get("type")
-    if kind not in DEFINITION_TYPES:
-        raise ValueError(f"type: unknown {kind!r}; expected one of {', '.join(DEFINITION_TYPES)}")
-    if kind == "gto_to_halo":
-        return _gto_from_definition(d)
-    if kind == "halo_to_halo":
-        keys = ("type", "name", "spacecraft", "departure", "arrival", "tof_days",
-                "tau_h1_bounds", "tau_h2_bounds")
-        _mapping("definition", d, keys, ("name", "spacecraft", "departure", "arrival",
-                                         "tof_days"))
-        sc = _spacecraft_from(d["spacecraft"])
-        dep = _halo_from(d["departure"], "departure")
-        arr = _halo_from(d["arrival"], "arrival")
-        # the halos are computed here: A_z without a halo solution is named by its side
-        _prefixed("departure.az_km", dep.orbit)
-        _prefixed("arrival.az_km", arr.orbit)
-        kw = {k: d[k] for k in ("tof_days", "tau_h1_bounds", "tau_h2_bounds") if k in d}
-        for k, v in kw.items():
-            _prefixed(k, interval, k, v)
-        return HaloToHaloProblem(name=d["name"], spacecraft=sc, departure=dep, arrival=arr,
-                                 **{k: (None if v is None else tuple(v)) for k, v in kw.items()})
-    keys = ("type", "name", "spacecraft", "r0_km", "arrival", "tof_days", "omega_bounds",
-            "inc_bounds", "theta_bounds", "tau_h_bounds", "dv0_bounds_km_s")
-    _mapping("definition", d, keys, ("name", "spacecraft", "r0_km", "arrival", "tof_days"))
-    sc = _spacecraft_from(d["spacecraft"])
-    arr = _halo_from(d["arrival"], "arrival")
-    _prefixed("arrival.az_km", arr.orbit)
-    kw = {k: d[k] for k in keys[5:] if k in d}
-    for k, v in kw.items():
-        if k == "dv0_bounds_km_s":
-            _prefixed(k, dv0_interval, v)
-        else:
-            _prefixed(k, interval, k, v)
-    r0 = _prefixed("r0_km", finite_number, "r0_km", d["r0_km"])
-    # the dataclass' own errors name their field (r0_km inside the Earth, inverted bounds)
-    return CircularToHaloProblem(
-        name=d["name"], spacecraft=sc, r0_km=r0, arrival=arr,
-        **{k: (None if v is None else tuple(v)) for k, v in kw.items()})
+    return _problem(_section(d))
 
-def _gto_from_definition(d):
-    """{"type": "gto_to_halo", "name", "spacecraft", "departure": {"type": "gto",
-    "perigee_altitude_km", "apogee_radius_km", "omega" (rad, null = searched), "tau_max" (TU),
-    "energy" ("kepler" | "jacobi"), "dv0_kick" ([km/s, alpha0, delta0] given; absent or
-    null = searched)}, "arrival", "tof_days", "tau_s_bounds", "tau_h_bounds", "segments",
-    "dv0_bounds_km_s" (the perigee kick's magnitude, km/s; absent or [0, 0] = none),
-    "dv0_in_chi" (true: the kick (dv0_km_s, alpha0, delta0) in chi, optimised by the NLP;
-    absent or false = fixed by step (1))}"""
-    keys = ("type", "name", "spacecraft", "departure", "arrival", "tof_days", "tau_s_bounds",
-            "tau_h_bounds", "segments", "dv0_bounds_km_s", "dv0_in_chi")
-    _mapping("definition", d, keys, ("name", "spacecraft", "departure", "arrival", "tof_days"))
-    sc = _spacecraft_from(d["spacecraft"])
-    dep = _mapping("departure", d["departure"], _GTO_KEYS, ("type", "perigee_altitude_km"))
-    if dep["type"] != "gto":
-        raise ValueError(f"departure.type: expected 'gto', got {dep['type']!r}")
-    kw = {}
-    for k in ("perigee_altitude_km", "apogee_radius_km", "tau_max"):
-        if k in dep:
-            kw[k] = _prefixed(f"departure.{k}", finite_number, k, dep[k])
-    if dep.get("omega") is not None:
-        kw["omega"] = _prefixed("departure.omega", finite_number, "omega", dep["omega"])
-    if "energy" in dep:
-        kw["energy"] = dep["energy"]
-    if dep.get("dv0_kick") is not None:
-        k = dep["dv0_kick"]
-        if not isinstance(k, (list, tuple)) or len(k) != 3:
-            raise ValueError(f"departure.dv0_kick: must be [dv0_km_s, alpha0, delta0], "
-                             f"got {k!r}")
-        kw["dv0_kick"] = tuple(_prefixed(f"departure.dv0_kick[{j}]", finite_number,
-                                         f"dv0_kick[{j}]", v) for j, v in enumerate(k))
-    if "dv0_bounds_km_s" in d:
-        kw["dv0_bounds_km_s"] = _prefixed("dv0_bounds_km_s", dv0_interval, d["dv0_bounds_km_s"])
-    if "dv0_in_chi" in d:
-        if not isinstance(d["dv0_in_chi"], bool):
-            raise ValueError(f"dv0_in_chi: must be true or false, got {d['dv0_in_chi']!r}")
-        kw["dv0_in_chi"] = d["dv0_in_chi"]
-    arr = _halo_from(d["arrival"], "arrival")
-    _prefixed("arrival.az_km", arr.orbit)
-    for k in ("tof_days", "tau_s_bounds", "tau_h_bounds"):
-        if d.get(k) is not None:
-            kw[k] = tuple(_prefixed(k, interval, k, d[k]))
-    if "segments" in d:
-        kw["segments"] = d["segments"]
-    try:
-        return GtoToHaloProblem(name=d["name"], spacecraft=sc, arrival=arr, **kw)
-    except ValueError as exc:
-        msg = str(exc)
-        field_name = msg.split(" ", 1)[0]
-        base = field_name.split("[", 1)[0]
-        where = f"departure.{field_name}" if base in _GTO_KEYS else field_name
-        raise ValueError(f"{where}: {msg}") from None
 
+def derived_values(definition: dict) -> dict:
+    """The values derived for the bounds a definition leaves out (or gives as null), from the
+    definition as it stands.
+
+    Parameters
+    ----------
+    definition : dict
+        A definition (from_definition's input).
+
+    Returns
+    -------
+    dict
+        Key -> [lower, upper], the key and units of the field it fills: tau_h1_bounds,
+        tau_h2_bounds (halo_to_halo), tau_h_bounds [TU] (one period [0, T_h] of the halo),
+        tau_s_bounds [TU] (gto_to_halo: [0, departure.tau_max]); a bound the definition gives
+        is not in it. E.g. {"tau_h1_bounds": [0.0, 3.4085582006237156], ...}.
+
+    Raises
+    ------
+    FieldError
+        As from_definition, for an invalid definition.
+    """
+    p = from_definition(definition)
+    return {k: [float(v) for v in getattr(p, k)] for k in p.derived}
+
+
+def optional_definition_keys(d: dict) -> dict:
+    """Definition keys that may be left out, with the values they take then, for this
+    definition (so that `definition.<key>=...` overrides can set them): the options that are
+    off, and the derived bounds (derived_values).
+
+    Parameters
+    ----------
+    d : dict
+        A valid definition.
+
+    Returns
+    -------
+    dict
+        gto_to_halo: dv0_bounds_km_s [0, 0], dv0_in_chi False, and tau_s_bounds, tau_h_bounds
+        when derived; circular_to_halo: dv0_bounds_km_s [0, 0] and tau_h_bounds when derived;
+        halo_to_halo: tau_h1_bounds, tau_h2_bounds when derived.
+
+    Raises
+    ------
+    FieldError
+        As from_definition, for an invalid definition.
+    """
+    out = {}
+    if d.get("type") in ("circular_to_halo", "gto_to_halo"):
+        out["dv0_bounds_km_s"] = [0.0, 0.0]
+    if d.get("type") == "gto_to_halo":
+        out["dv0_in_chi"] = False
+    out.update(derived_values(d))
+    return out
+
+
+# ---- problems -> definitions -----------------------------------------------------------------
 def _sc_dict(sc):
-    return dict(m0_kg=float(sc.m0_kg), thrust_n=float(sc.thrust_n), isp_s=float(sc.isp_s))
+    d = dict(m0_kg=float(sc.m0_kg), thrust_n=float(sc.thrust_n), isp_s=float(sc.isp_s))
+    if float(sc.g0_m_s2) != G0_M_S2:
+        d["g0_m_s2"] = float(sc.g0_m_s2)
+    return d
+
 
 def _halo_dict(h):
     return dict(libration_point=h.libration_point, az_km=float(h.az_km), branch=h.branch)
 
+
+def _given(p, *names) -> dict:
+    """The bounds among `names` that p was given (not derived), as lists."""
+    return {n: list(getattr(p, n)) for n in names if n not in p.derived}
+
+
 def to_definition(p) -> dict:
-    """The plain dict from_definition reads (bounds as given or defaulted).
+    """The definition from_definition reads back to an equal problem: the given fields only.
 
     Parameters
     ----------
@@ -215,28 +356,29 @@ def to_definition(p) -> dict:
     Returns
     -------
     dict
-        Its definition; options that are off (the kick) are left out, so older definitions
-        round-trip unchanged.
+        Its definition: every field except the bounds it derived (p.derived, which a
+        definition leaves out so that they follow the halo or tau_max) and the options that
+        are off (the kick), so older definitions round-trip unchanged. The derived values
+        are derived_values(to_definition(p)).
     """
-    if type(p).__name__ == "GtoToHaloProblem":
+    if isinstance(p, GtoToHaloProblem):
         dep = dict(type="gto", perigee_altitude_km=float(p.perigee_altitude_km),
-                   apogee_radius_km=float(p.apogee_radius_km), omega=p.omega,
+                   apogee_radius_km=float(p.apogee_radius_km),
+                   omega=None if p.omega is None else float(p.omega),
                    tau_max=float(p.tau_max), energy=p.energy)
         kf = p.kick_fields()          # {} with the kick off: the definition as before
         if "dv0_kick" in kf:
             dep["dv0_kick"] = kf.pop("dv0_kick")
         return dict(type="gto_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
-                    departure=dep,
-                    arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),
-                    tau_s_bounds=list(p.tau_s_bounds), tau_h_bounds=list(p.tau_h_bounds),
-                    segments=int(p.segments), **kf)
+                    departure=dep, arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),
+                    **_given(p, "tau_s_bounds", "tau_h_bounds"), segments=int(p.segments),
+                    **kf)
     if isinstance(p, HaloToHaloProblem):
         return dict(type="halo_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
                     departure=_halo_dict(p.departure), arrival=_halo_dict(p.arrival),
-                    tof_days=list(p.tof_days), tau_h1_bounds=list(p.tau_h1_bounds),
-                    tau_h2_bounds=list(p.tau_h2_bounds))
+                    tof_days=list(p.tof_days), **_given(p, "tau_h1_bounds", "tau_h2_bounds"))
     return dict(type="circular_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
                 r0_km=float(p.r0_km), arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),
                 omega_bounds=list(p.omega_bounds), inc_bounds=list(p.inc_bounds),
-                theta_bounds=list(p.theta_bounds), tau_h_bounds=list(p.tau_h_bounds),
+                theta_bounds=list(p.theta_bounds), **_given(p, "tau_h_bounds"),
                 **p.kick_fields())

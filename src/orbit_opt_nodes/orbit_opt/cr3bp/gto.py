@@ -43,8 +43,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import Field
 
 from orbit_opt.cr3bp import omega_search, spiral
 from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants
@@ -52,16 +54,30 @@ from orbit_opt.cr3bp.problem import (
     R_EARTH_KM,
     CurveToHaloChi,
     HaloSpec,
+    KickBounds,
+    KickSpeed,
+    TofDays,
     check_spacecraft,
-    dv0_interval,
-    finite_number,
+    checked,
+    field_error,
     halo_arrival_record,
-    interval,
-    tau_interval,
-    tof_interval,
+    halo_of,
+    phase_bounds,
 )
 from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
+from orbit_opt.schema import Bool, Finite, Int, Positive
 from orbit_opt.spacecraft import Spacecraft
+
+# ---- the value types of the GTO departure (cr3bp.definition's schema) -----------------------
+# the GTO orientation [rad] in [0, 2 pi]
+GtoOmega = Annotated[Finite, Field(ge=0, le=2 * math.pi)]
+# the omega search's objective (spiral.ENERGIES)
+Energy = Literal[tuple(spiral.ENERGIES)]
+# multiple-shooting segments of the leg
+Segments = Annotated[Int, Field(ge=1, le=32)]
+# a given perigee kick (dv0 [km/s], alpha0 [rad] in [-pi, pi], delta0 [rad] in [-pi/2, pi/2])
+GivenKick = tuple[KickSpeed, Annotated[Finite, Field(ge=-math.pi, le=math.pi)],
+                  Annotated[Finite, Field(ge=-math.pi / 2, le=math.pi / 2)]]
 
 GEO_RADIUS_KM = 42164.0
 TAU_MAX_TABLE7 = 18.39
@@ -184,11 +200,17 @@ class GtoToHaloProblem(CurveToHaloChi):
     dv0_in_chi : bool, optional
         The kick in chi, optimised by the NLP (kick on only).
 
+    Attributes
+    ----------
+    derived : tuple of str
+        The bounds that were None and are derived (set by the constructor): tau_s_bounds
+        [0, tau_max], tau_h_bounds [0, T_h] of the arrival halo.
+
     Raises
     ------
-    ValueError
-        For an invalid field (named), conflicting kick options, or a halo that has no
-        solution.
+    FieldError
+        For an invalid field (named by its path: the dataclass' field, e.g. ("dv0_kick", 0)),
+        conflicting kick options, or a halo that has no solution.
     """
     name: str = "gto-l1halo"
     spacecraft: Spacecraft = Spacecraft(1000.0, 0.5, 3000.0)
@@ -208,76 +230,61 @@ class GtoToHaloProblem(CurveToHaloChi):
     dv0_kick: tuple | None = None       # (dv0_km_s, alpha0, delta0) given; None: searched
     dv0_in_chi: bool = False            # the kick in chi, optimised by the NLP (kick on only)
     chi_names: tuple = field(default=("tof", "tau_s", "tau_h"), init=False)
+    derived: tuple = field(default=(), init=False, compare=False, repr=False)
 
     def __post_init__(self):
         check_spacecraft(self.spacecraft)
-        h = finite_number("perigee_altitude_km", self.perigee_altitude_km)
-        if h <= 0:
-            raise ValueError(f"perigee_altitude_km must be > 0 km (above the Earth's surface), "
-                             f"got {self.perigee_altitude_km!r}")
-        ra = finite_number("apogee_radius_km", self.apogee_radius_km)
+        h = checked("perigee_altitude_km", Positive, self.perigee_altitude_km)
+        ra = checked("apogee_radius_km", Positive, self.apogee_radius_km)
+        where = ("apogee_radius_km",)
         if ra <= R_EARTH_KM:
-            raise ValueError(f"apogee_radius_km = {ra} km is inside the Earth "
-                             f"(radius {R_EARTH_KM} km)")
+            raise field_error(where, f"{ra} km is inside the Earth (radius {R_EARTH_KM} km)")
         if ra < R_EARTH_KM + h:
-            raise ValueError(f"apogee_radius_km = {ra} km is below the perigee radius "
-                             f"{R_EARTH_KM + h} km")
+            raise field_error(where, f"{ra} km is below the perigee radius {R_EARTH_KM + h} km")
         if ra >= self.constants.length_km:
-            raise ValueError(f"apogee_radius_km = {ra} km must be below the Earth-Moon distance")
+            raise field_error(where, f"{ra} km must be below the Earth-Moon distance "
+                                     f"{self.constants.length_km} km")
         if self.omega is not None:
-            om = finite_number("omega", self.omega)
-            if not 0.0 <= om <= 2.0 * math.pi:
-                raise ValueError(f"omega must be in [0, 2 pi] rad, got {om}")
-        tm = finite_number("tau_max", self.tau_max)
-        if tm <= 0:
-            raise ValueError(f"tau_max must be > 0 TU, got {tm}")
+            checked("omega", GtoOmega, self.omega)
+        tm = checked("tau_max", Positive, self.tau_max)
         if self.T / self.c * tm >= 1.0:
-            raise ValueError(f"tau_max = {tm} TU: the spiral would burn the whole mass")
-        if self.energy not in spiral.ENERGIES:
-            raise ValueError(f"energy must be one of {sorted(spiral.ENERGIES)}, got "
-                             f"{self.energy!r}")
-        if isinstance(self.segments, bool) or not isinstance(self.segments, int) \
-                or not 1 <= self.segments <= 32:
-            raise ValueError(f"segments must be an integer in [1, 32], got {self.segments!r}")
-        if not isinstance(self.arrival, HaloSpec):
-            raise ValueError("arrival must be a HaloSpec")
-        object.__setattr__(self, "tof_days", tof_interval(self.tof_days))
-        sb = interval("tau_s_bounds", self.tau_s_bounds) or (0.0, tm)
+            raise field_error(("tau_max",), f"{tm} TU: the spiral would burn the whole mass")
+        checked("energy", Energy, self.energy)
+        checked("segments", Segments, self.segments)
+        object.__setattr__(self, "tof_days", checked("tof_days", TofDays, self.tof_days))
+        phase_bounds(self, "tau_s_bounds", tm)
+        sb = self.tau_s_bounds
         if sb[0] < 0 or sb[1] > tm:
-            raise ValueError(f"tau_s_bounds must lie in [0, tau_max = {tm}] TU, got {sb}")
-        object.__setattr__(self, "tau_s_bounds", sb)
-        object.__setattr__(self, "tau_h_bounds", tau_interval("tau_h_bounds", self.tau_h_bounds,
-                                                             self.arrival.orbit(self.constants)))
-        object.__setattr__(self, "dv0_bounds_km_s", dv0_interval(self.dv0_bounds_km_s))
+            raise field_error(("tau_s_bounds",), f"must lie in [0, tau_max = {tm}] TU, got "
+                                                 f"{list(sb)}")
+        object.__setattr__(self, "dv0_bounds_km_s",
+                           checked("dv0_bounds_km_s", KickBounds, self.dv0_bounds_km_s))
         if self.dv0_kick is not None:
             object.__setattr__(self, "dv0_kick", self._check_kick(self.dv0_kick))
-        if not isinstance(self.dv0_in_chi, (bool, np.bool_)):
-            raise ValueError(f"dv0_in_chi must be true or false, got {self.dv0_in_chi!r}")
-        object.__setattr__(self, "dv0_in_chi", bool(self.dv0_in_chi))
+        in_chi = self.dv0_in_chi
+        in_chi = bool(in_chi) if isinstance(in_chi, np.bool_) else checked("dv0_in_chi", Bool,
+                                                                           in_chi)
+        object.__setattr__(self, "dv0_in_chi", in_chi)
         if self.dv0_in_chi:
             if not self.kick:
-                raise ValueError("dv0_in_chi needs the kick switched on (dv0_bounds_km_s "
-                                 "upper > 0)")
+                raise field_error(("dv0_in_chi",), "needs the kick switched on "
+                                                   "(dv0_bounds_km_s upper > 0)")
             if self.dv0_kick is not None:
-                raise ValueError("dv0_kick (a given kick) conflicts with dv0_in_chi (the kick "
-                                 "is in chi)")
+                raise field_error(("dv0_kick",), "a given kick conflicts with dv0_in_chi (the "
+                                                 "kick is in chi)")
             object.__setattr__(self, "chi_names", ("tof", "tau_s", "tau_h", "dv0_km_s",
                                                    "alpha0", "delta0"))
+        phase_bounds(self, "tau_h_bounds", halo_of("arrival", self.arrival, self.constants).T_h)
 
     def _check_kick(self, k):
-        name = "dv0_kick"
         if not self.kick:
-            raise ValueError(f"{name} needs the kick switched on (dv0_bounds_km_s upper > 0)")
-        if isinstance(k, (str, bytes)) or not hasattr(k, "__len__") or len(k) != 3:
-            raise ValueError(f"{name} must be (dv0_km_s, alpha0, delta0), got {k!r}")
-        dv, al, de = (finite_number(f"{name}[{j}]", v) for j, v in enumerate(k))
+            raise field_error(("dv0_kick",), "needs the kick switched on (dv0_bounds_km_s "
+                                             "upper > 0)")
+        dv, al, de = checked("dv0_kick", GivenKick, k)
         lo, hi = self.dv0_bounds_km_s
         if not lo <= dv <= hi:
-            raise ValueError(f"{name}[0] = {dv} km/s outside dv0_bounds_km_s [{lo}, {hi}]")
-        if not -math.pi <= al <= math.pi:
-            raise ValueError(f"{name}[1] (alpha0) must be in [-pi, pi] rad, got {al}")
-        if not -math.pi / 2 <= de <= math.pi / 2:
-            raise ValueError(f"{name}[2] (delta0) must be in [-pi/2, pi/2] rad, got {de}")
+            raise field_error(("dv0_kick", 0), f"{dv} km/s outside dv0_bounds_km_s "
+                                               f"[{lo}, {hi}]")
         return (dv, al, de)
 
     # -- units and the spiral ------------------------------------------------------------------

@@ -15,77 +15,171 @@ entry). Their chi is the parametric vector, array (n,), in the problem's chi_nam
   CircularToHaloProblem  chi = (TOF, Omega, i, theta, tau_h)         section 5.5.1, Tables 5-6
                          [+ (dv0_km_s, alpha0, delta0): the optional initial kick, section 5.4.1]
 
-Errors are ValueError naming the field (unknown libration point, A_z <= 0 or without a halo
-solution, a radius inside the Earth, a NaN, inverted bounds).
+Errors are FieldError (a ValueError) whose path names the field (unknown libration point,
+A_z <= 0 or without a halo solution, a radius inside the Earth, a NaN, inverted bounds). The
+value types below are those of the definition's schema (cr3bp.definition), so a problem built
+in Python is checked by the same declarations as one read from a file.
+
+A bound left as None is derived from the rest of the problem (a halo phase: one period
+[0, T_h] of its halo); each problem names the fields it derived in `derived`, so that
+cr3bp.definition.to_definition writes back only what was given. (dataclasses.replace passes
+the derived values on as given: to change a halo and re-derive, build the problem anew, or
+from its definition.)
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import AfterValidator, Field, TypeAdapter, ValidationError, WrapValidator
 
 from orbit_opt.constants import R_EARTH_KM
 from orbit_opt.cr3bp import halo as _halo
 from orbit_opt.cr3bp.earth_moon import EARTH_MOON, SystemConstants
+from orbit_opt.schema import Box, FieldError, Finite, Positive, path_of, validate
 from orbit_opt.spacecraft import Spacecraft
 
+DV0_MAX_KM_S = 5.0       # largest accepted initial kick |Delta v0| [km/s]
 
-def finite_number(name, v):
-    """A finite number as float (bools refused), for the CR3BP problems' fields.
+
+# ---- the value types of the definition's schema ---------------------------------------------
+def _named_point(v, handler):
+    try:
+        return handler(v)
+    except ValidationError:
+        raise ValueError(f"unknown libration point {v!r}; expected one of "
+                         f"{', '.join(_halo.HALO_POINTS)}") from None
+
+
+def _increasing(b):
+    if not b[0] < b[1]:
+        raise ValueError(f"lower {b[0]} must be < upper {b[1]}")
+    return b
+
+
+def _kick_or_off(b):
+    if tuple(b) != (0.0, 0.0) and not b[0] < b[1]:
+        raise ValueError(f"lower {b[0]} must be < upper {b[1]} km/s ([0, 0]: no kick)")
+    return b
+
+
+# "L1" or "L2" (halo.HALO_POINTS)
+LibrationPoint = Annotated[Literal[_halo.HALO_POINTS], WrapValidator(_named_point)]
+# "north" (z = +A_z at the reference crossing) or "south" (halo.BRANCHES)
+Branch = Literal[_halo.BRANCHES]
+# [lower, upper] time of flight [d], 0 < lower < upper
+TofDays = Annotated[tuple[Positive, Positive], AfterValidator(_increasing)]
+# a kick magnitude [km/s] in [0, DV0_MAX_KM_S]
+KickSpeed = Annotated[Finite, Field(ge=0, le=DV0_MAX_KM_S)]
+# [lower, upper] kick magnitude [km/s], lower < upper, or [0, 0] = no kick
+KickBounds = Annotated[tuple[KickSpeed, KickSpeed], AfterValidator(_kick_or_off)]
+
+_ADAPTERS: dict = {}
+
+
+def checked(name, kind, value):
+    """value validated as the schema type `kind` (the definition's own types: Box, TofDays,
+    KickBounds, ...), for the problems' fields set in Python.
 
     Parameters
     ----------
     name : str
-        The field's name, named in the error.
-    v : int | float | numpy number
+        The field's name (the error's path).
+    kind : type
+        A schema type (pydantic).
+    value : object
         The value.
 
     Returns
     -------
-    float
-        float(v).
+    object
+        The validated value (a pair as a tuple of floats).
 
     Raises
     ------
-    ValueError
-        When v is not a finite number.
+    FieldError
+        "<name>: <what is wrong>", path (name, ...).
     """
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(float(v)):
-        raise ValueError(f"{name} must be a finite number, got {v!r}")
-    return float(v)
+    entry = _ADAPTERS.get(id(kind))
+    if entry is None:
+        entry = _ADAPTERS[id(kind)] = (kind, TypeAdapter(kind))
+    try:
+        return entry[1].validate_python(value)
+    except ValidationError:
+        return validate(kind, value, (name,))       # the same failure, as a FieldError
 
-def interval(name, b):
-    """A (lower, upper) pair of finite numbers with lower < upper, or None.
+
+def field_error(path, text: str) -> FieldError:
+    """FieldError("<dotted path>: text", path).
 
     Parameters
     ----------
-    name : str
-        The field's name, named in the error.
-    b : pair or None
-        The bounds (any units).
+    path : tuple
+        The field's path (keys and indices), e.g. ("arrival", "az_km").
+    text : str
+        What is wrong.
 
     Returns
     -------
-    tuple (float, float) or None
-        (lo, hi); None when b is None (the caller's default applies).
+    FieldError
+        The error, to raise.
+    """
+    return FieldError(f"{path_of(tuple(path))}: {text}", tuple(path))
+
+
+def halo_of(side: str, spec, constants):
+    """spec's halo orbit, an A_z without one named at (side, "az_km").
+
+    Parameters
+    ----------
+    side : str
+        "departure" or "arrival".
+    spec : HaloSpec
+        The halo.
+    constants : SystemConstants
+        The CR3BP system.
+
+    Returns
+    -------
+    HaloOrbit
+        The orbit.
 
     Raises
     ------
-    ValueError
-        When b is not a pair of finite numbers with lo < hi.
+    FieldError
+        When spec is not a HaloSpec, or no halo of this A_z is found.
     """
-    if b is None:
-        return None
+    if not isinstance(spec, HaloSpec):
+        raise field_error((side,), f"must be a HaloSpec, got {type(spec).__name__}")
     try:
-        lo, hi = b
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a (lower, upper) pair, got {b!r}") from None
-    lo, hi = finite_number(f"{name}[0]", lo), finite_number(f"{name}[1]", hi)
-    if not lo < hi:
-        raise ValueError(f"{name} bounds inverted or empty: lower {lo} >= upper {hi}")
-    return (lo, hi)
+        return spec.orbit(constants)
+    except ValueError as exc:
+        raise field_error((side, "az_km"), str(exc)) from None
+
+
+def phase_bounds(problem, name: str, period: float) -> None:
+    """Set problem.<name>: the given bounds checked (Box), or, left as None, one period
+    [0, period] (named in problem.derived).
+
+    Parameters
+    ----------
+    problem : dataclass (frozen)
+        The problem being built.
+    name : str
+        The bound's field, e.g. "tau_h1_bounds".
+    period : float
+        The period the default spans [TU].
+    """
+    b = getattr(problem, name)
+    if b is None:
+        object.__setattr__(problem, "derived", problem.derived + (name,))
+        b = (0.0, float(period))
+    else:
+        b = checked(name, Box, b)
+    object.__setattr__(problem, name, b)
+
 
 @dataclass(frozen=True)
 class HaloSpec:
@@ -102,7 +196,7 @@ class HaloSpec:
 
     Raises
     ------
-    ValueError
+    FieldError
         For an unknown point or branch, or A_z not a positive finite number.
     """
     libration_point: str
@@ -110,14 +204,9 @@ class HaloSpec:
     branch: str = "north"
 
     def __post_init__(self):
-        if self.libration_point not in _halo.HALO_POINTS:
-            raise ValueError(f"libration_point must be one of {_halo.HALO_POINTS} "
-                             f"(unknown libration point {self.libration_point!r})")
-        if self.branch not in _halo.BRANCHES:
-            raise ValueError(f"branch must be one of {_halo.BRANCHES}, got {self.branch!r}")
-        a = finite_number("az_km", self.az_km)
-        if a <= 0:
-            raise ValueError(f"az_km must be > 0 km, got {self.az_km!r}")
+        checked("libration_point", LibrationPoint, self.libration_point)
+        checked("az_km", Positive, self.az_km)
+        checked("branch", Branch, self.branch)
 
     def orbit(self, constants: SystemConstants = EARTH_MOON):
         """The corrected halo orbit (halo.halo_orbit, cached).
@@ -135,61 +224,15 @@ class HaloSpec:
         Raises
         ------
         ValueError
-            When no halo of this A_z is found ("az_km = ...: no L1 halo solution (...)").
+            When no halo of this A_z is found ("no L1 halo of A_z = ... km (...)").
         """
         try:
             return _halo.halo_orbit(self.libration_point, float(self.az_km), self.branch,
                                     constants)
         except ValueError as e:
-            raise ValueError(f"az_km = {self.az_km}: no {self.libration_point} halo "
-                             f"solution ({e})") from None
+            raise ValueError(f"no {self.libration_point} halo of A_z = {self.az_km} km "
+                             f"({e})") from None
 
-def tof_interval(tof_days):
-    """The TOF bounds [d] checked: interval("tof_days", ...) with a positive lower bound.
-
-    Parameters
-    ----------
-    tof_days : pair
-        (lower, upper) time of flight [d].
-
-    Returns
-    -------
-    tuple (float, float)
-        The bounds [d].
-
-    Raises
-    ------
-    ValueError
-        For an invalid pair or lower <= 0.
-    """
-    tb = interval("tof_days", tof_days)
-    if tb[0] <= 0:
-        raise ValueError(f"tof_days lower bound must be > 0, got {tb[0]}")
-    return tb
-
-def tau_interval(name, b, orbit):
-    """Bounds of a time on a halo orbit [TU]: given, or the whole period [0, T_h].
-
-    Parameters
-    ----------
-    name : str
-        The field's name, named in the error.
-    b : pair or None
-        Given bounds [TU], or None.
-    orbit : HaloOrbit
-        The orbit whose period is the default.
-
-    Returns
-    -------
-    tuple (float, float)
-        The bounds [TU].
-
-    Raises
-    ------
-    ValueError
-        For an invalid pair.
-    """
-    return interval(name, b) or (0.0, orbit.T_h)
 
 def check_spacecraft(sc):
     """Require a spacecraft.Spacecraft (m0 kg, T_max N, Isp s).
@@ -201,11 +244,12 @@ def check_spacecraft(sc):
 
     Raises
     ------
-    ValueError
+    FieldError
         When sc is not a Spacecraft.
     """
     if not isinstance(sc, Spacecraft):
-        raise ValueError(f"spacecraft must be a Spacecraft, got {type(sc).__name__}")
+        raise field_error(("spacecraft",), f"must be a Spacecraft, got {type(sc).__name__}")
+
 
 class ToHalo:
     """What every CR3BP problem that ends on a halo shares: the arrival orbit, the speed
@@ -347,14 +391,19 @@ class HaloToHaloProblem(CurveToHaloChi):
     tof_days : tuple (float, float), optional
         TOF bounds [d], lower > 0.
     tau_h1_bounds, tau_h2_bounds : tuple (float, float) or None, optional
-        Phase bounds [TU]; None: the whole period [0, T_h].
+        Phase bounds [TU]; None: derived, the whole period [0, T_h] of that halo.
     constants : SystemConstants, optional
         The CR3BP system (default EARTH_MOON).
 
+    Attributes
+    ----------
+    derived : tuple of str
+        The bounds that were None and are derived (set by the constructor).
+
     Raises
     ------
-    ValueError
-        For an invalid field, or a halo that has no solution.
+    FieldError
+        For an invalid field, or a halo that has no solution ((side, "az_km")).
     """
     name: str = "l1halo-l2halo"
     spacecraft: Spacecraft = Spacecraft(1000.0, 0.5, 3000.0)
@@ -365,16 +414,15 @@ class HaloToHaloProblem(CurveToHaloChi):
     tau_h2_bounds: tuple | None = None
     constants: SystemConstants = EARTH_MOON
     chi_names: tuple = field(default=("tof", "tau_h1", "tau_h2"), init=False)
+    derived: tuple = field(default=(), init=False, compare=False, repr=False)
 
     def __post_init__(self):
         check_spacecraft(self.spacecraft)
-        for n in ("departure", "arrival"):
-            if not isinstance(getattr(self, n), HaloSpec):
-                raise ValueError(f"{n} must be a HaloSpec")
-        object.__setattr__(self, "tof_days", tof_interval(self.tof_days))
-        h1, h2 = self.departure.orbit(self.constants), self.arrival.orbit(self.constants)
-        for n, h in (("tau_h1_bounds", h1), ("tau_h2_bounds", h2)):
-            object.__setattr__(self, n, tau_interval(n, getattr(self, n), h))
+        object.__setattr__(self, "tof_days", checked("tof_days", TofDays, self.tof_days))
+        h1 = halo_of("departure", self.departure, self.constants)
+        h2 = halo_of("arrival", self.arrival, self.constants)
+        phase_bounds(self, "tau_h1_bounds", h1.T_h)
+        phase_bounds(self, "tau_h2_bounds", h2.T_h)
 
     @property
     def halo1(self):
@@ -441,8 +489,6 @@ def halo_arrival_record(spec: HaloSpec, h, tau):
                 branch=spec.branch, halo_state0=list(map(float, h.state0)),
                 halo_period=float(h.T_h), tau_h=float(tau),
                 state=list(map(float, h.state(tau))))
-
-DV0_MAX_KM_S = 5.0       # largest accepted initial kick |Delta v0| [km/s]
 
 def _circular_frame(Omega, inc, theta):
     """(u_r radial, u_t along the circular velocity, u_h orbit normal) in the geocentric
@@ -538,40 +584,6 @@ def circular_state_jacobian(r0_lu, Omega, inc, theta, mu, *kick, h=1e-6):
                      - circular_state(r0_lu, *m[:3], mu, *m[3:])) / (2 * h)
     return out
 
-def dv0_interval(b):
-    """(lo, hi) [km/s] with 0 <= lo < hi <= DV0_MAX_KM_S, or (0, 0) = no kick.
-
-    Parameters
-    ----------
-    b : pair
-        The kick-magnitude bounds [km/s].
-
-    Returns
-    -------
-    tuple (float, float)
-        The bounds [km/s].
-
-    Raises
-    ------
-    ValueError
-        For an invalid pair, lo < 0, hi above DV0_MAX_KM_S (5 km/s), or lo >= hi other than
-        (0, 0).
-    """
-    name = "dv0_bounds_km_s"
-    try:
-        lo, hi = b
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a (lower, upper) pair, got {b!r}") from None
-    lo, hi = finite_number(f"{name}[0]", lo), finite_number(f"{name}[1]", hi)
-    if lo < 0:
-        raise ValueError(f"{name} lower bound must be >= 0 km/s, got {lo}")
-    if hi > DV0_MAX_KM_S:
-        raise ValueError(f"{name} upper bound {hi} km/s above the maximum {DV0_MAX_KM_S} km/s")
-    if (lo, hi) != (0.0, 0.0) and not lo < hi:
-        raise ValueError(f"{name} bounds inverted or empty: lower {lo} >= upper {hi} "
-                         f"((0, 0) = no kick)")
-    return (lo, hi)
-
 @dataclass(frozen=True)
 class CircularToHaloProblem(ToHalo):
     """Section 5.5.1: geocentric circular orbit r0 (Omega, i, theta free) -> halo (tau_h).
@@ -604,15 +616,20 @@ class CircularToHaloProblem(ToHalo):
     omega_bounds, inc_bounds, theta_bounds : tuple (float, float), optional
         Bounds of Omega, i, theta [rad].
     tau_h_bounds : tuple (float, float) or None, optional
-        Phase bounds on the halo [TU]; None: [0, T_h].
+        Phase bounds on the halo [TU]; None: derived, one period [0, T_h] of the arrival halo.
     constants : SystemConstants, optional
         The CR3BP system (default EARTH_MOON).
     dv0_bounds_km_s : tuple (float, float), optional
         Kick-magnitude bounds [km/s]; (0, 0): no kick.
 
+    Attributes
+    ----------
+    derived : tuple of str
+        The bounds that were None and are derived (set by the constructor).
+
     Raises
     ------
-    ValueError
+    FieldError
         For an invalid field (named), or a halo that has no solution.
     """
     name: str = "circular-l1halo"
@@ -627,22 +644,23 @@ class CircularToHaloProblem(ToHalo):
     constants: SystemConstants = EARTH_MOON
     dv0_bounds_km_s: tuple = (0.0, 0.0)
     chi_names: tuple = field(default=("tof", "Omega", "i", "theta", "tau_h"), init=False)
+    derived: tuple = field(default=(), init=False, compare=False, repr=False)
 
     def __post_init__(self):
         check_spacecraft(self.spacecraft)
-        r0 = finite_number("r0_km", self.r0_km)
+        r0 = checked("r0_km", Positive, self.r0_km)
         if r0 <= R_EARTH_KM:
-            raise ValueError(f"r0_km = {r0} km is inside the Earth (radius {R_EARTH_KM} km)")
+            raise field_error(("r0_km",), f"{r0} km is inside the Earth (radius {R_EARTH_KM} "
+                                          f"km)")
         if r0 >= self.constants.length_km:
-            raise ValueError(f"r0_km = {r0} km must be below the Earth-Moon distance")
-        if not isinstance(self.arrival, HaloSpec):
-            raise ValueError("arrival must be a HaloSpec")
-        object.__setattr__(self, "tof_days", tof_interval(self.tof_days))
+            raise field_error(("r0_km",), f"{r0} km must be below the Earth-Moon distance "
+                                          f"{self.constants.length_km} km")
+        object.__setattr__(self, "tof_days", checked("tof_days", TofDays, self.tof_days))
         for n in ("omega_bounds", "inc_bounds", "theta_bounds"):
-            object.__setattr__(self, n, interval(n, getattr(self, n)))
-        object.__setattr__(self, "tau_h_bounds", tau_interval("tau_h_bounds", self.tau_h_bounds,
-                                                             self.arrival.orbit(self.constants)))
-        object.__setattr__(self, "dv0_bounds_km_s", dv0_interval(self.dv0_bounds_km_s))
+            object.__setattr__(self, n, checked(n, Box, getattr(self, n)))
+        object.__setattr__(self, "dv0_bounds_km_s",
+                           checked("dv0_bounds_km_s", KickBounds, self.dv0_bounds_km_s))
+        phase_bounds(self, "tau_h_bounds", halo_of("arrival", self.arrival, self.constants).T_h)
         if self.kick:
             object.__setattr__(self, "chi_names",
                                ("tof", "Omega", "i", "theta", "tau_h", "dv0_km_s", "alpha0",

@@ -11,7 +11,7 @@ from pydantic.dataclasses import dataclass
 
 from orbit_opt.cr3bp.definition import from_definition, optional_definition_keys
 from orbit_opt.problem import DefinitionProblem, SearchSettings, apply_overrides, definition_problem
-from orbit_opt.schema import SECTION, FieldError, Finite, Int
+from orbit_opt.schema import SECTION, Finite, Int
 
 # ---- paper 001: Earth-Moon CR3BP transfers (section 5.5) in the pipeline ---------------------
 CR3BP = "cr3bp"
@@ -30,8 +30,8 @@ class CR3BPSearchSettings(SearchSettings):
     """DE generations after the initial population."""
     energy_starts: Annotated[Int, Field(ge=0, le=100)] = 4
     """ACT starts per energy row."""
-    tangential_starts: Annotated[list[Annotated[Finite, Field(gt=0, le=1)]],
-                                 Field(max_length=20)] = field(default_factory=list)
+    tangential_starts: Annotated[list[Annotated[Finite, Field(gt=0, le=1)]], Field(
+        max_length=20, json_schema_extra={"default": []})] = field(default_factory=list)
     """Extra energy starts, each k in (0, 1]: thrust k T_max along the velocity."""
     nlp_radius: Annotated[Finite, Field(gt=0, le=1)] = 0.005
     """Half-width of the bang-bang NLP's trust box, in scaled chi."""
@@ -84,15 +84,6 @@ class CR3BPProblem(DefinitionProblem):
         return cr3bp_from_dict(apply_overrides(d, overrides))
 
 
-def _transfer(definition: dict):
-    try:
-        return from_definition(definition)
-    except FieldError:
-        raise
-    except (TypeError, ValueError) as exc:   # cr3bp.definition names the field
-        raise FieldError(str(exc)) from None
-
-
 def cr3bp_from_dict(data: dict) -> CR3BPProblem:
     """A validated CR3BPProblem from its plain-data dict (problem.definition_problem).
 
@@ -101,4 +92,4 @@ def cr3bp_from_dict(data: dict) -> CR3BPProblem:
     FieldError
         For the first invalid field, named by its path.
     """
-    return definition_problem(CR3BPProblem, data, _transfer)
+    return definition_problem(CR3BPProblem, data, from_definition)

@@ -64,7 +64,9 @@ def build_record(problem, chi, res, extra: dict | None = None, spiral: dict | No
     Returns
     -------
     dict
-        problem, dynamics "cr3bp", mu, length_unit_km, time_unit_s, spacecraft, departure,
+        problem (every bound, given or derived), derived (the bounds of "problem" that the
+        definition left out and were derived, e.g. {"tau_h1_bounds": [0, T_h]}: the rest
+        were given), dynamics "cr3bp", mu, length_unit_km, time_unit_s, spacecraft, departure,
         arrival, legs (one per shooting segment: t0, t1 [TU], x0 [r, v, m kg], lambda0 with J
         in kg), m_f_kg, switch_times [TU], chi by name, tof_days, residual_norm (and spiral,
         total_days after a spiral).
@@ -79,6 +81,7 @@ def build_record(problem, chi, res, extra: dict | None = None, spiral: dict | No
     legs = _legs(problem, x0[:6], leg_m0, tof, res, m0)
     rec = dict(
         problem=problem.spec(),
+        derived={k: _f(getattr(problem, k)) for k in getattr(problem, "derived", ())},
         dynamics="cr3bp",
         mu=float(c.mu), length_unit_km=float(c.length_km), time_unit_s=float(c.time_s),
         time_unit_name=c.name,

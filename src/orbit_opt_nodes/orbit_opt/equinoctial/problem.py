@@ -171,8 +171,9 @@ class Problem:
     lambda1_0..lambda5_0 and lambda7_0 canonical, x6_0_rad [rad], tf_s [s] (lower > 0)."""
     description: str = ""
     """Free text."""
-    constrained_final: Annotated[list[Bool], Field(min_length=6, max_length=6)] = field(
-        default_factory=lambda: [True] * 5 + [False])
+    constrained_final: Annotated[list[Bool], Field(
+        min_length=6, max_length=6, json_schema_extra={"default": [True] * 5 + [False]})] = \
+        field(default_factory=lambda: [True] * 5 + [False])
     """Which final MEE x1..x6 are targeted (psi, eq. 29); the others are free, with
     lambda_i(t_f) = 0 (default: x1..x5 targeted, x6 free)."""
     mu_km3_s2: Positive = MU_EARTH_KM3_S2

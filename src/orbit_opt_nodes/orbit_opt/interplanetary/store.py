@@ -3,7 +3,10 @@
 Keys: problem, dynamics ("two_body_cartesian"), frame ("ICRF"), ephemeris ("de421"),
 mu_sun_km3_s2, spacecraft {m0_kg, thrust_n, isp_s, g0_m_s2}, nodes [{type, body, t_mjd2000,
 vinf_km_s, ...}], legs [{t0_mjd2000, t1_mjd2000, x0 [r km, v km/s, m kg], lambda0
-[lambda_r kg/km, lambda_v kg s/km, lambda_m]}], m_f_kg, switch_times_mjd2000.
+[lambda_r kg/km, lambda_v kg s/km, lambda_m]}], m_f_kg, switch_times_mjd2000, and bodies (the
+definition's own bodies, name -> body definition, only when it has them: a record must name
+every body it was solved with, so a checker in another process can register them; chain
+records carry the whole problem_definition instead, multileg.solution_record).
 Costates are those of the cost J = (T/(Isp g0)) int u dt in kg, so that
 rho = 1 - (Isp g0 [km/s]) |lambda_v| / m - lambda_m is dimensionless. Full double precision
 (json writes repr of floats): the transfer is sensitive (9 digits miss Mars by ~120 km).
@@ -42,7 +45,8 @@ def solution_record(problem: InterplanetaryProblem, t0_mjd2000: float, tof_days:
     -------
     dict
         The record: nodes (the departure with its v_inf direction), one leg with x0 [km, km/s,
-        kg] and lambda0 [kg/km, kg s/km, -], m_f_kg, switch_times_mjd2000, residual_norm.
+        kg] and lambda0 [kg/km, kg s/km, -], m_f_kg, switch_times_mjd2000, residual_norm;
+        bodies (the problem's own bodies' definitions) when it has any.
     """
     sc = problem.spacecraft
     t1 = t0_mjd2000 + tof_days
@@ -70,6 +74,8 @@ def solution_record(problem: InterplanetaryProblem, t0_mjd2000: float, tof_days:
         "switch_times_mjd2000": [float(t0_mjd2000 + t / DAY_S) for t in sol.switch_times_s],
         "residual_norm": float(sol.residual_norm),
     }
+    if problem.bodies is not None:
+        rec["bodies"] = problem.to_dict()["bodies"]
     if extra:
         rec.update(extra)
     return rec

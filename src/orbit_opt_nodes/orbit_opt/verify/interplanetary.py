@@ -6,14 +6,15 @@ throttle switched on the record's own switching function. The record passes when
 ends on its node's body (position; velocity too at a rendezvous), the state is continuous
 across free points and the mass across every node, the final mass is the reported m_f and
 the switches are where it says. The DE manager runs this on an evaluator's route answer
-before it can become a result.
+before it can become a result. Bodies of the problem's own (the record's `bodies`, or its
+problem_definition's) are registered with the ephemeris before their states are asked.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from orbit_opt.ephemeris import body_state
+from orbit_opt.ephemeris import body_state, record_bodies, register_all
 
 POS_KM = 50.0          # 1e-6 of the Earth–Mars distances
 VEL_KM_S = 1e-5
@@ -77,6 +78,7 @@ def check_record(rec: dict) -> list[str]:
     """
     try:
         sc, legs, nodes = rec["spacecraft"], rec["legs"], rec["nodes"]
+        register_all(record_bodies(rec))
         f, rho = _rhs(float(rec["mu_sun_km3_s2"]), sc["thrust_n"] / 1000.0,
                       sc["isp_s"] * sc["g0_m_s2"] / 1000.0)
         problems, switches = [], []

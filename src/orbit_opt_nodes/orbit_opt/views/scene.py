@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 
 from orbit_opt.constants import R_EARTH_KM
 from orbit_opt.cr3bp.earth_moon import libration_point
-from orbit_opt.ephemeris import EpochOutOfRange, body_state
+from orbit_opt.ephemeris import EpochOutOfRange, body_state, record_bodies, register_all
 from orbit_opt.equinoctial.elements import classical_to_mee, mee_to_cartesian
 from orbit_opt.verify.cr3bp import gravity, spiral_path
 
@@ -141,6 +141,7 @@ def body_orbits(rec: dict, days: float = 700.0, n: int = 200):
     """Paper 001 record (stored-solution keys): ([(body, (n,3) km heliocentric ICRF) over
     `days` from departure], [(label, r_km) of each node]). Bodies in node order, once each."""
     try:
+        register_all(record_bodies(rec))      # the problem's own bodies, from the record
         nodes = rec["nodes"]
         t0 = rec["legs"][0]["t0_mjd2000"]
         marks = [(f"{nd['type']} {nd['body']}",
