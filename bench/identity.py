@@ -154,13 +154,14 @@ DEEP = {
 def pipeline_items(cases=PIPELINE, prefix="pipeline") -> dict:
     out = {}
     for dyn, (name, sets) in cases.items():
-        d = apply_overrides(catalogue.builtin(name).to_dict(), sets)
-        o = solve_local(any_problem_from_dict(d))
+        o = solve_local(catalogue.builtin(name).with_overrides(sets))
         body = {"status": o.status, "chi": o.chi, "record": o.record,
                 "evaluation": _evaluation(o.evaluation) if o.evaluation is not None
                 and hasattr(o.evaluation, "x7f") else None}
         if o.record is not None:
-            body["record"] = {k: v for k, v in o.record.items() if k not in ("pipeline",)}
+            # "derived" (the bounds a definition left out, #23) is new metadata, not a result
+            body["record"] = {k: v for k, v in o.record.items()
+                              if k not in ("pipeline", "derived")}
         head = (f"{o.status} m_f {o.record['m_f_kg']:.9f}" if o.record else
                 f"{o.status} x7f {o.evaluation.x7f:.12f}" if o.evaluation is not None
                 else o.status)

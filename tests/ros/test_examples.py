@@ -87,6 +87,11 @@ def test_example_solves_verifies_and_exports(graph, example, tmp_path):
         assert np.max(np.abs(r - rr)) < 1e-4 and np.max(np.abs(v - vr)) < 1e-7
     if export.dynamics_of(rec) != "mee":
         assert rec["m_f_kg"] == d["m_f_kg"] > 0
+    if example == "halo-l2-to-l1.yaml":
+        # the file leaves the phase bounds out: each is one period of its own halo, and the
+        # record shows them as derived
+        assert d["derived"]["tau_h1_bounds"] == [0.0, d["departure"]["halo_period"]]
+        assert d["derived"]["tau_h2_bounds"] == [0.0, d["arrival"]["halo_period"]]
 
 
 def test_file_content_through_the_service_as_ros2_service_call_sends_it(graph):

@@ -221,10 +221,10 @@ def test_bad_cr3bp_definitions_are_rejected_naming_the_field(graph, edit, expect
 
 
 @pytest.mark.parametrize("field, value, expect", [
-    ("perigee_altitude_km", 0.0, "must be > 0 km"),
-    ("perigee_altitude_km", -500.0, "must be > 0 km"),
+    ("perigee_altitude_km", 0.0, "greater than 0"),
+    ("perigee_altitude_km", -500.0, "greater than 0"),
     ("apogee_radius_km", 6000.0, "inside the Earth"),
-    ("omega", 9.0, "[0, 2 pi]"),
+    ("omega", 9.0, "less than or equal to 6.28318"),
 ])
 def test_bad_gto_departures_are_rejected_naming_the_field(graph, field, value, expect):
     d = catalogue.builtin("paper001-gto-l1halo").to_dict()
