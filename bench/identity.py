@@ -39,8 +39,6 @@ try:        # the layout since the house move
     from orbit_opt.interplanetary import multileg, resume
     from orbit_opt.interplanetary import store as solution_io
     from orbit_opt.interplanetary.cases import by_name
-    from orbit_opt.problem import apply_overrides
-    from orbit_opt.registry import any_problem_from_dict
     from orbit_opt.verify.interplanetary import check_record
 except ImportError:   # the layout before it (1031a0b): this script compares the two trees
     from orbit_opt import solutions as equinoctial_store
@@ -50,7 +48,6 @@ except ImportError:   # the layout before it (1031a0b): this script compares the
     from orbit_opt.interplanetary import multileg, resume, solution_io
     from orbit_opt.interplanetary.catalogue import by_name
     from orbit_opt.interplanetary.check import check_record
-    from orbit_opt.problems import any_problem_from_dict, apply_overrides
 
 
 def _floats(obj, out):
