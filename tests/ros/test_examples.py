@@ -14,8 +14,10 @@ import pytest
 import rosutil
 import yaml
 from export_reference import read_oem, reference
+from spk_kernel import write_two_body_kernel
 
-from orbit_opt import registry
+from orbit_opt import registry, schema
+from orbit_opt.constants import AU_KM
 from orbit_opt.views import export
 from orbit_opt_msgs import srv as S
 from orbit_opt_nodes import export_cmd
@@ -94,6 +96,35 @@ def test_example_solves_verifies_and_exports(graph, example, tmp_path):
         assert d["derived"]["tau_h2_bounds"] == [0.0, d["arrival"]["halo_period"]]
 
 
+def test_a_body_from_an_spk_kernel_solves_like_the_same_elements(graph, tmp_path):
+    """examples/earth-asteroid.yaml with its asteroid given instead by an SPK kernel (made by
+    SPICE alone from the same elements, next to the file, named by a relative path): the
+    same transfer to well below the kernel's own interpolation error."""
+    text = open(os.path.join(EXAMPLES, "earth-asteroid.yaml")).read()
+    doc, _ = schema.parse_text(text, "yaml")
+    el = dict(doc["definition"]["bodies"].pop("my-asteroid")["elements"])
+    el["a_km"] = el.pop("a_au") * AU_KM
+    write_two_body_kernel(str(tmp_path / "asteroid.bsp"), 2900042, el, half_span_days=1500.0)
+    doc["name"] = "earth-asteroid-spk"
+    doc["definition"]["bodies"]["my-asteroid-spk"] = {
+        "spk": {"path": "asteroid.bsp", "naif_id": 2900042}}
+    doc["definition"]["nodes"][1]["body"] = "my-asteroid-spk"
+    path = tmp_path / "earth-asteroid-spk.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    sets = [a for kv in SHORT["earth-asteroid.yaml"] for a in ("--set", kv)]
+    results = []
+    for f in (os.path.join("examples", "earth-asteroid.yaml"), str(path)):
+        code, out, err = orbit_opt("request", f, *sets, "--json")
+        assert code == 0, err
+        results.append(json.loads(out.strip().splitlines()[-1]))
+    by_elements, by_kernel = results
+    assert by_kernel["status"] == by_elements["status"] == "success"
+    assert by_kernel["bodies"]["my-asteroid-spk"]["spk"]["path"] == str(tmp_path / "asteroid.bsp")
+    assert abs(by_kernel["m_f_kg"] - by_elements["m_f_kg"]) < 1e-3
+    for k, v in by_elements["parameters"].items():
+        assert abs(by_kernel["parameters"][k] - v) < 1e-3, k
+
+
 def test_file_content_through_the_service_as_ros2_service_call_sends_it(graph):
     """The README's copy-pasteable route: the file's text as a JSON string inside the
     request's YAML, parsed the way `ros2 service call` parses its argument."""
@@ -114,6 +145,7 @@ def test_file_content_through_the_service_as_ros2_service_call_sends_it(graph):
     (("a_km: 7000.0", "a_km: -7000.0"), "initial_orbit.a_km", 2),
     (("tf_s: [5000.0, 20000.0]", "tf_s: [20000.0, 5000.0]"), "bounds.tf_s", 5),
     (("i_deg: 28.5", "i_deg: .nan"), "initial_orbit.i_deg", 2),
+    (("a_km: 9000.0", "a_km: 9000 km"), "final_orbit.a_km: Input should be a valid number", 3),
 ])
 def test_bad_files_are_refused_naming_field_and_line(graph, tmp_path, edit, field, line):
     text = ("name: bad-file\ninitial_orbit: {a_km: 7000.0, e: 0.0, i_deg: 28.5, raan_deg: 0.0}\n"

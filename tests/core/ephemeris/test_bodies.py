@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import spiceypy
+from spk_kernel import write_two_body_kernel
 
 from orbit_opt.ephemeris import bodies, body_state, de421, small_bodies
 from orbit_opt.interplanetary import store
@@ -47,22 +48,8 @@ def _elements(**kw) -> dict:
 
 
 def _write_kernel(path: str, naif_id: int, gm: float) -> None:
-    """An SPK type 5 kernel of the orbit above, made by SPICE alone: states every 10 days from
-    its conic propagator (conics, at GM `gm`) in ECLIPJ2000 rotated to J2000 by pxform, and
-    type 5 itself propagates two-body (at `gm`) between them."""
-    et0 = (EPOCH - 0.5) * DAY
-    elts = np.array([A_KM * (1 - E), E, math.radians(I_DEG), math.radians(RAAN_DEG),
-                     math.radians(ARGP_DEG), math.radians(M0_DEG), et0, gm])
-    rot = spiceypy.pxform("ECLIPJ2000", "J2000", et0)
-    ets = et0 + np.arange(-40, 41) * 10.0 * DAY
-    states = []
-    for et in ets:
-        s = spiceypy.conics(elts, et)
-        states.append(np.concatenate([rot @ s[:3], rot @ s[3:]]))
-    handle = spiceypy.spkopn(path, "orbit_opt test", 0)
-    spiceypy.spkw05(handle, naif_id, 10, "J2000", ets[0], ets[-1], "two-body", gm, len(ets),
-                    np.array(states), ets)
-    spiceypy.spkcls(handle)
+    """An SPK type 5 kernel of the orbit above, made by SPICE alone (spk_kernel), at GM gm."""
+    write_two_body_kernel(path, naif_id, _elements(gm_km3_s2=gm), 400.0)
 
 
 @pytest.fixture(scope="module")
