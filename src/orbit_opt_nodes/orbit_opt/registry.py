@@ -199,6 +199,9 @@ def json_schema(dynamics: str) -> dict:
     if definition is not None:
         inner = schema.json_schema(definition.DEFINITION)
         out.setdefault("$defs", {}).update(inner.pop("$defs", {}))
+        if "name" in inner.get("required", ()):      # a file takes it from the problem's name
+            inner["required"].remove("name")
+            inner["properties"]["name"]["description"] = "absent: the problem's name"
         inner["description"] = out["properties"]["definition"].get("description", "")
         out["properties"]["definition"] = inner
     return out

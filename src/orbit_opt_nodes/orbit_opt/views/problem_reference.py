@@ -80,11 +80,18 @@ def _type(node: dict, defs: dict) -> str:
     if t == "array":
         item = _resolve(node.get("items", {}), defs)
         return f"list of {_type(item, defs)}"
-    if t == "object" and "additionalProperties" in node and \
-            isinstance(node["additionalProperties"], dict):
-        return f"map name -> {_type(_resolve(node['additionalProperties'], defs), defs)}"
+    if t == "object" and _map_values(node) is not None:
+        return f"map name -> {_type(_resolve(_map_values(node), defs), defs)}"
     return {"number": "number", "integer": "integer", "string": "text", "boolean": "true/false",
             "object": "section"}.get(t, "any")
+
+
+def _map_values(node: dict) -> dict | None:
+    """The schema of a mapping's values (name -> value), or None for a plain section."""
+    if isinstance(node.get("additionalProperties"), dict):
+        return node["additionalProperties"]
+    pattern = node.get("patternProperties")
+    return next(iter(pattern.values())) if pattern else None
 
 
 def _default(node: dict) -> str:
@@ -116,8 +123,8 @@ def _rows(node: dict, defs: dict, path: str, out: list, variants: list, required
             out.append((full, "one of the variants below", _default(sub), "", desc))
             continue
         inner = _resolve(sub.get("items", {}), defs) if sub.get("type") == "array" else None
-        addl = sub.get("additionalProperties")
-        addl = _resolve(addl, defs) if isinstance(addl, dict) else None
+        addl = _map_values(sub)
+        addl = _resolve(addl, defs) if addl is not None else None
         if sub.get("properties"):
             out.append((full, "section", "" if name in needed else "(defaults below)", "",
                         desc or sub.get("description", "")))
