@@ -188,3 +188,23 @@ def test_unknown_body_is_refused_with_its_line(graph, tmp_path):
         r.error
     r = graph.call(S.ListProblems, "/orbit_opt/list_problems", S.ListProblems.Request())
     assert "paper001-earth-mars" in r.names
+
+
+@pytest.mark.parametrize("spk, field", [
+    ({"path": "/nonexistent/kernel.bsp", "naif_id": 2900043}, "spk.path"),
+    ({"path": "examples/earth-asteroid.yaml", "naif_id": 2900043}, "spk.path"),
+    ({"naif_id": 2900043}, "spk.path: missing field"),
+])
+def test_bad_kernels_are_refused_and_the_server_keeps_serving(graph, spk, field):
+    doc, _ = schema.parse_text(open(os.path.join(EXAMPLES, "earth-asteroid.yaml")).read(),
+                               "yaml")
+    doc["name"] = "bad-kernel"
+    doc["definition"]["bodies"] = {"kernel-body": {"spk": spk}}
+    doc["definition"]["nodes"][1]["body"] = "kernel-body"
+    r = graph.call(S.DefineProblem, "/orbit_opt/define_problem",
+                   S.DefineProblem.Request(problem_file=json.dumps(doc)))
+    assert not r.ok and f"definition.bodies.kernel-body.{field}" in r.error, r.error
+    r = graph.call(S.DefineProblem, "/orbit_opt/define_problem", S.DefineProblem.Request(
+        problem_file=open(os.path.join(EXAMPLES, "halo-l2-to-l1.yaml")).read(),
+        validate_only=True))
+    assert r.ok, r.error
