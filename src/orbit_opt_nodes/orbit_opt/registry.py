@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import json
+import logging
 import os
 from typing import Callable
 
@@ -28,6 +29,8 @@ from orbit_opt.interplanetary import problem as interplanetary_problem
 from orbit_opt.interplanetary import work as interplanetary_work
 from orbit_opt.interplanetary.request import TWO_BODY, TwoBodyProblem, two_body_from_dict
 from orbit_opt.kinds import JobKind, JobResult, Route, RowKind, RowResult
+
+_log = logging.getLogger(__name__)
 
 LOADERS: dict[str, Callable] = {MEE: problem_from_dict, TWO_BODY: two_body_from_dict,
                                 CR3BP: cr3bp_from_dict}
@@ -325,7 +328,8 @@ def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobR
     ------
     ProblemError
         For an unknown kind, one of another dynamics, or params of the wrong length or not
-        finite.
+        finite. Any other exception inside the job is logged and becomes a JobResult without
+        a point, its note naming the error ("internal error in job ...").
     """
     k = _kind(JOB_KINDS, kind, problem, "job")
     n = k.parameters(problem) if callable(k.parameters) else k.parameters
@@ -333,4 +337,13 @@ def job(kind: str, problem, params, on_progress: Callable | None = None) -> JobR
     if params.shape != (n,) or not np.all(np.isfinite(params)):
         raise ProblemError(f"parameters: job {kind!r} expects {n} finite values, got "
                            f"{params.size}")
-    return k.run(problem, params, on_progress or (lambda *a, **k: None))
+    try:
+        return k.run(problem, params, on_progress or (lambda *a, **k: None))
+    except ProblemError:
+        raise                 # the request's own fault (or a run that ended): the caller's
+    except Exception as exc:  # noqa: BLE001 - a numerical failure inside the route is ours
+        # never the user's fault: the job ends without a point and says why, and the
+        # strategy goes on with its next candidate or route
+        _log.exception("job %s failed inside its route", kind)
+        return JobResult(None, None, note=f"internal error in job {kind!r}: "
+                                          f"{type(exc).__name__}: {exc}")

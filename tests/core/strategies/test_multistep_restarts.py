@@ -69,3 +69,37 @@ def test_restart_zero_keeps_the_problem_seed_and_restarts_are_validated():
     assert routes["cr3bp"].restarts and not routes["two_body_cartesian"].restarts
     with pytest.raises(ProblemError, match="search.restarts"):
         catalogue.builtin("paper001-l1halo-l2halo").with_overrides(["search.restarts=-1"])
+
+
+def test_not_converged_carries_the_best_point_it_found(monkeypatch):
+    """Routes that stopped at a smoothed law (e.g. the NLP's budget ran out) give no
+    converged result, but the not_converged one carries the best of them, never no point."""
+    p = catalogue.builtin("paper001-l1halo-l2halo").with_overrides(TINY + ["search.candidates=2"])
+    pipe = LocalPipeline(p)
+    smoothed = [SimpleNamespace(chi=np.array([12.0, 0.1, 0.2]) + i, note="NLP budget",
+                                values={"bang_bang": 0.0},
+                                record={"m_f_kg": 980.0 + i, "legs": [{"control": "fuel_exp"}]})
+                for i in range(2)]
+    pipe.jobs = lambda kind, payloads, accept=None: smoothed[:len(payloads)]
+    out = multistep.MultiStepStrategy(p).run(pipe)
+    assert out.status == "not_converged"
+    assert out.record["m_f_kg"] == 981.0 and list(out.chi) == list(smoothed[1].chi)
+    assert "best point: m_f 981.0000 kg, law fuel_exp" in out.note
+
+
+def test_an_internal_error_inside_a_job_is_not_the_requests_fault(monkeypatch):
+    """A numerical failure inside a route (here: a ValueError) ends that job without a point
+    and says why; the request is not refused (registry.job)."""
+    from orbit_opt import registry
+
+    def broken(problem, params, on_progress):
+        raise ValueError("the first element of the time grid must match the current time")
+    kind = registry.JOB_KINDS["cr3bp_route"]
+    monkeypatch.setitem(registry.JOB_KINDS, "cr3bp_route", replace(kind, run=broken))
+    p = catalogue.builtin("paper001-l1halo-l2halo")
+    n = kind.parameters(p) if callable(kind.parameters) else kind.parameters
+    r = registry.job("cr3bp_route", p, np.full(n, 0.5))
+    assert r.chi is None and r.record is None
+    assert r.note.startswith("internal error in job 'cr3bp_route': ValueError: the first")
+    with pytest.raises(ProblemError, match="parameters"):      # the request's own fault
+        registry.job("cr3bp_route", p, np.full(n + 1, 0.5))

@@ -148,6 +148,7 @@ class MultiStepStrategy:
         # before a restart ("Fuel start along TOF")
         restarts = s.restarts if rt.restarts else 0
         evaluations, generations, notes, ok, n_cand = 0, 0, [], [], 0
+        partial = []       # checked records of routes that stopped short of bang-bang
         names = rt.chi_names(self.problem)
         for k in range(restarts + 1):
             de = DifferentialEvolution(lo, hi, population=s.population, f=s.f, cr=s.cr,
@@ -163,7 +164,7 @@ class MultiStepStrategy:
             generations += de.generation
             cands = _distinct(gen.population, gen.costs, s.candidates, hi - lo)
             if cands:
-                ok = self._routes(pipe, gen, cands, outputs, names, n_cand, notes)
+                ok = self._routes(pipe, gen, cands, outputs, names, n_cand, notes, partial)
                 n_cand += len(cands)
             if ok or k == restarts:
                 break
@@ -175,6 +176,17 @@ class MultiStepStrategy:
                            note="; ".join(notes + [
                                f"no chi in the bounds has a converged energy-optimal transfer "
                                f"({evaluations} rows evaluated)"]))
+        if not ok and partial:
+            # the best point found, with the law it reached (e.g. still smoothed when the
+            # NLP's budget ran out): never an empty result when a transfer exists
+            best = max(partial, key=lambda r: r.record["m_f_kg"])
+            law = best.record.get("legs", [{}])[0].get("control", "?")
+            return Outcome("not_converged", self.name, np.asarray(best.chi), None, None,
+                           evaluations=evaluations, generations=generations,
+                           note="; ".join(notes + [
+                               f"best point: m_f {best.record['m_f_kg']:.4f} kg, law {law} "
+                               f"(not an exact bang-bang optimum, not independently "
+                               f"checked)"]), record=best.record)
         if not ok:
             return Outcome("not_converged", self.name, evaluations=evaluations,
                            generations=generations, note="; ".join(notes) or "no route converged")
@@ -183,9 +195,10 @@ class MultiStepStrategy:
                        evaluations=evaluations, generations=generations,
                        note="; ".join(notes), record=best.record)
 
-    def _routes(self, pipe, gen, cands, outputs, names, first, notes) -> list:
+    def _routes(self, pipe, gen, cands, outputs, names, first, notes, partial) -> list:
         """The candidates' jobs (numbered from first + 1 on the progress topic and in the
-        notes); returns the results whose records pass the independent check."""
+        notes); returns the bang-bang results whose records pass the independent check, and
+        appends to `partial` the checked records of routes that stopped before bang-bang."""
         rt = self.route
         for k, c in enumerate(cands):
             o = outputs[np.asarray(c, float).tobytes()]
@@ -202,7 +215,13 @@ class MultiStepStrategy:
                   if r is not None]
         ok = []
         for k, r in enumerate(results):
-            if r is None or r.record is None or r.values.get("bang_bang") != 1.0:
+            if r is None or r.record is None or r.chi is None:
+                continue
+            if r.values.get("bang_bang") != 1.0:
+                # a smoothed law (the route stopped early): never a converged result, but the
+                # best point of a not_converged one (the independent checks cover bang-bang
+                # laws only, so the note says it is unchecked)
+                partial.append(r)
                 continue
             # re-propagated here: an evaluator's record never becomes the result unchecked
             why = rt.check(r.record)
