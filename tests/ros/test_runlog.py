@@ -3,6 +3,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -68,6 +69,27 @@ def test_rosbags_reads_the_log_and_contents_match(recorded):
     assert len(r.trajectory.t_s) == len(result.trajectory.t_s)
 
 
+def test_the_graph_s_health_and_logs_are_in_the_run_s_file(recorded):
+    """/diagnostics (evaluators, re-sends, the run's state) and /rosout, decoded by rosbags'
+    built-in Jazzy type store (no schema of ours needed for them)."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    path, result, _ = recorded
+    with AnyReader([path]) as reader:
+        topics = {c.topic: c for c in reader.connections}
+        assert topics["/diagnostics"].msgtype == "diagnostic_msgs/msg/DiagnosticArray"
+        assert topics["/rosout"].msgtype == "rcl_interfaces/msg/Log"
+        diags = [store.deserialize_cdr(raw, c.msgtype)
+                 for c, _, raw in reader.messages(connections=[topics["/diagnostics"]])]
+        logs = [store.deserialize_cdr(raw, c.msgtype)
+                for c, _, raw in reader.messages(connections=[topics["/rosout"]])]
+    names = {st.name for d in diags for st in d.status}
+    # each publisher's latest status opens the file (however short the run), then every one
+    # that arrives while it is open
+    assert "orbit_opt: de_manager" in names and any("evaluator_1" in n for n in names), names
+    assert any(result.run_id in m.msg for m in logs)
+
+
 def test_mcap_reader_with_ros2_decoder_and_profile(recorded):
     path, result, conv = recorded
     with open(path, "rb") as fh:
@@ -79,7 +101,8 @@ def test_mcap_reader_with_ros2_decoder_and_profile(recorded):
         assert summary.chunk_indexes and all(ci.compression == "zstd" for ci in summary.chunk_indexes)
         for sch in summary.schemas.values():
             assert sch.encoding == "ros2msg" and sch.name.startswith(
-                ("orbit_opt_msgs/msg/", "visualization_msgs/msg/", "nav_msgs/msg/"))
+                ("orbit_opt_msgs/msg/", "visualization_msgs/msg/", "nav_msgs/msg/",
+                 "diagnostic_msgs/msg/", "rcl_interfaces/msg/"))
         for ch in summary.channels.values():
             assert ch.message_encoding == "cdr"
             q = ch.metadata["offered_qos_profiles"]
@@ -240,3 +263,40 @@ def test_recorder_that_joins_mid_run_still_has_the_runs_first_generations(graph,
     from orbit_opt_nodes.runlog import read_messages
     gens = [m.generation for t, _, m, _, _ in read_messages(str(path)) if t == "/orbit_opt/convergence"]
     assert gens[:3] == [0, 1, 2] and gens == sorted(gens), gens[:10]
+
+
+def test_a_file_being_written_is_listed_as_recording_and_a_killed_one_as_truncated(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    from orbit_opt_nodes import report
+    from orbit_opt_nodes.runlog import RunLogWriter
+    w = RunLogWriter(str(tmp_path / "live.mcap"))
+    w.write("/orbit_opt/convergence", "orbit_opt_msgs/msg/Convergence",
+            serialize_message(M.Convergence(run_id="live")), 1, 1)
+    w.flush()
+    # a writer in another process, killed before it closes its file
+    code = ("import sys, os, signal\n"
+            "from orbit_opt_nodes.runlog import RunLogWriter\n"
+            "w = RunLogWriter(sys.argv[1]); w.flush(); os.kill(os.getpid(), signal.SIGKILL)\n")
+    subprocess.run([sys.executable, "-c", code, str(tmp_path / "killed.mcap")],
+                   env=rosutil.ros_env())
+    rows = {r["file"]: r for r in report.list_runs(str(tmp_path))}
+    assert rows["live.mcap"].get("recording") is True
+    assert not rows["killed.mcap"].get("recording") and "log_error" in rows["killed.mcap"]
+    w.close()
+    rows = {r["file"]: r for r in report.list_runs(str(tmp_path))}
+    assert not rows["live.mcap"].get("recording")
+
+
+def test_results_are_listed_in_their_dynamics_own_terms():
+    from orbit_opt_nodes.cli import headline, run_name
+    p000 = {"x7f": 0.19447, "tf_s": 38532.0, "J_mod": 1e-12, "powered_arcs": 4,
+            "parameters": {"tf_s": 38532.0}}
+    p001 = {"m_f_kg": 1295.6856, "tf_s": 500 * 86400.0, "powered_arcs": 3, "x7f": 0.86,
+            "J_mod": 0.0, "parameters": {"t0_mjd2000": 4258.8}}
+    assert headline(p000).startswith("x7f 0.19447  t_f 38532.0 s  J_mod")
+    assert headline(p001).startswith("m_f 1295.6856 kg  TOF 500.000 d") and "x7f" not in \
+        headline(p001)
+    assert run_name("paper000-global", []) == "paper000-global"
+    assert run_name("paper000-global", ["de.seed=5", "method=ihm"]) == \
+        "paper000-global+2 overrides"

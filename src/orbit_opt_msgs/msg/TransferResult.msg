@@ -6,6 +6,9 @@ uint8 STATUS_INVALID_REQUEST=4
 builtin_interfaces/Time stamp
 string run_id
 string problem
+# the run's overrides of that problem ("de.seed=5", ...), in order: the problem the run solved
+# is the catalogue's `problem` with these applied
+string[] overrides
 uint8 status
 string error
 float64 tf_s

@@ -20,6 +20,8 @@ import uuid
 
 from . import export_cmd
 
+TIMEOUT_GRACE_S = 60.0   # --timeout: how long past the budget before the CLI cancels itself
+
 HERE = os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0] else __file__))
 
 
@@ -220,16 +222,18 @@ def _define(c, path: str, timeout: float) -> str:
 
 
 def cmd_define(args) -> int:
+    from orbit_opt import registry
     if args.check:
-        p = _load_file(args.file)
-        print(p.name)
-        return 0
-    c = _Client()
-    try:
-        print(_define(c, args.file, args.service_timeout))
-        return 0
-    finally:
-        c.close()
+        print(_load_file(args.file).name)
+    else:
+        c = _Client()
+        try:
+            print(_define(c, args.file, args.service_timeout))
+        finally:
+            c.close()
+    for k, v in registry.derived_values(_load_file(args.file)).items():
+        print(f"  derived: definition.{k} = {json.dumps(v)}", file=sys.stderr)
+    return 0
 
 
 def cmd_request(args) -> int:
@@ -250,7 +254,8 @@ def cmd_request(args) -> int:
                                    common.STREAM)
         resp = c.call(S.RequestTransfer, f"{common.NS}/request_transfer",
                       S.RequestTransfer.Request(problem_name=args.problem, overrides=args.set or [],
-                                                request_token=uuid.uuid4().hex),
+                                                request_token=uuid.uuid4().hex,
+                                                time_budget_s=float(args.timeout)),
                       timeout=args.service_timeout)
         if not resp.accepted:
             print(f"orbit-opt: request rejected: {resp.error}", file=sys.stderr)
@@ -262,11 +267,14 @@ def cmd_request(args) -> int:
         if args.no_wait:
             print(run_id)
             return 0
-        t_end = time.time() + args.timeout if args.timeout else None
+        # the manager ends the run at its budget with the best point; cancel here only if it
+        # does not answer well after that (a lost manager)
+        t_end = time.time() + args.timeout + TIMEOUT_GRACE_S if args.timeout else None
         next_poll = 0.0
         last_line = None
         result = None
         interrupted = {"flag": False}
+        dyn = {"d": ""}          # the run's dynamics, from its status
         signal.signal(signal.SIGINT, lambda *a: interrupted.__setitem__("flag", True))
         while result is None:
             c.rclpy.spin_once(c.node, timeout_sec=0.1)
@@ -276,8 +284,8 @@ def cmd_request(args) -> int:
                 if line:
                     print(("\r" if sys.stderr.isatty() else "") + line, file=sys.stderr, flush=True)
             if conv is not None and sys.stderr.isatty():
-                print(f"\r  gen {conv.generation:5d}  evals {conv.evaluations:8d}  best J_mod "
-                      f"{conv.best_j_mod:.3e}  median {conv.median_j_mod:.3e}  "
+                print(f"\r  gen {conv.generation:5d}  evals {conv.evaluations:8d}  "
+                      f"{_best(dyn['d'], conv.best_j_mod)}  "
                       f"{conv.evaluations_per_s:7.0f} eval/s  {conv.elapsed_s:6.0f} s",
                       end="", file=sys.stderr, flush=True)
             if interrupted["flag"]:
@@ -287,17 +295,20 @@ def cmd_request(args) -> int:
             if time.time() >= next_poll:
                 next_poll = time.time() + 1.0
                 g = c.call(S.GetResult, f"{common.NS}/get_result", S.GetResult.Request(run_id=run_id))
+                if g.found and g.runs:
+                    dyn["d"] = g.runs[0].dynamics
                 if g.found and g.runs and g.runs[0].state in ("done", "cancelled", "failed"):
                     result = g.result
                 elif g.found and g.runs and not sys.stderr.isatty() and conv is not None:
                     line = (conv.generation // 100, g.runs[0].state)
                     if line != last_line:   # a log line per 100 generations or state change
                         last_line = line
-                        print(f"  gen {conv.generation} best J_mod {conv.best_j_mod:.3e} "
+                        print(f"  gen {conv.generation} {_best(dyn['d'], conv.best_j_mod)} "
                               f"[{g.runs[0].state}]", file=sys.stderr, flush=True)
             if t_end and time.time() > t_end:
                 c.call(S.CancelRun, f"{common.NS}/cancel", S.CancelRun.Request(run_id=run_id))
-                print(f"\nrun {run_id}: timeout, cancelled", file=sys.stderr)
+                print(f"\nrun {run_id}: no result {TIMEOUT_GRACE_S:g} s after its time budget; "
+                      f"cancelled", file=sys.stderr)
                 t_end = None
         print("", file=sys.stderr)
         d = convert.result_to_dict(result)
@@ -308,6 +319,14 @@ def cmd_request(args) -> int:
         return 0 if d["status"] in ("success", "not_converged") else 1
     finally:
         c.close()
+
+
+def _best(dynamics: str, cost: float) -> str:
+    """The DE's best cost in its dynamics' terms: J_mod (paper 000), or the energy-optimal
+    m_f that paper 001's multistep DE maximises (its cost is minus that)."""
+    if dynamics in ("", "mee"):
+        return f"best J_mod {cost:.3e}"
+    return f"best energy m_f {-cost:.3f} kg" if cost < 0 else "no converged row yet"
 
 
 def _progress_line(pm) -> str | None:
@@ -333,17 +352,23 @@ def _log_file(c, run_id: str) -> str:
 
 
 def _print_result(d: dict):
-    print(f"run {d['run_id']} ({d['problem']}): {d['status']}"
+    print(f"run {d['run_id']} ({run_name(d['problem'], d.get('overrides'))}): {d['status']}"
           + (f" - {d['error']}" if d["error"] else ""), file=sys.stderr)
-    if d["parameters"]:
+    if "m_f_kg" in d:   # paper 001 records (any dynamics): m_f and TOF
+        print(f"  m_f = {d['m_f_kg']:.4f} kg of {d['spacecraft']['m0_kg']:g} kg   TOF = "
+              f"{d['tf_s'] / 86400.0:.4f} d   powered arcs = {d['powered_arcs']}",
+              file=sys.stderr)
+    elif d["parameters"]:
         print(f"  t_f = {d['tf_s']:.1f} s   x7f = {d['x7f']:.5f}   J_mod = {d['J_mod']:.3e}   "
               f"powered arcs = {d['powered_arcs']}   H_f = {d['H_f']:.2e}", file=sys.stderr)
-        print("  residuals: " + ", ".join(f"{k} {v:.2e}" for k, v in d["residuals"].items()),
+        if d["residuals"]:
+            print("  residuals: " + ", ".join(f"{k} {v:.2e}" for k, v in d["residuals"].items()),
+                  file=sys.stderr)
+    if d["parameters"]:
+        print("  chi: " + ", ".join(f"{k} {v:.6g}" for k, v in d["parameters"].items()),
               file=sys.stderr)
         print(f"  {d['evaluations']} evaluations, {d['generations']} generations, "
               f"{d['wall_time_s']:.1f} s, method {d.get('method') or '?'}", file=sys.stderr)
-    if "m_f_kg" in d:   # paper 001 records (any dynamics): the stored-solution headline
-        print(f"  m_f = {d['m_f_kg']:.4f} kg of {d['spacecraft']['m0_kg']:g} kg", file=sys.stderr)
     if d.get("log_file"):
         print(f"  log: {d['log_file']}", file=sys.stderr)
 
@@ -359,8 +384,10 @@ def cmd_status(args) -> int:
             print(f"orbit-opt: {g.error}", file=sys.stderr)
             return 2
         for r in g.runs:
-            print(f"{r.run_id}  {r.problem:22s} {r.state:24s} gen {r.generation:6d}  "
-                  f"evals {r.evaluations:9d}  best J_mod {r.best_j_mod:.3e}  {r.elapsed_s:8.1f} s")
+            print(f"{r.run_id}  {run_name(r.problem, r.overrides):30s} {r.state:24s} "
+                  f"gen {r.generation:6d}  "
+                  f"evals {r.evaluations:9d}  {_best(r.dynamics, r.best_j_mod)}  "
+                  f"{r.elapsed_s:8.1f} s")
         return 0
     finally:
         c.close()
@@ -442,15 +469,34 @@ def cmd_runs(args) -> int:
     if not rows:
         print(f"no run logs in {args.dir}")
     for r in rows:
-        if "log_error" in r:
+        if r.get("recording"):
+            print(f"{r['file']:24s} recording")
+        elif "log_error" in r:
             print(f"{r['file']:24s} unreadable: {r['log_error']}")
         elif "status" in r:
-            print(f"{r['file']:24s} {r['problem']:22s} {r['status']:14s} x7f {r['x7f']:.4f}  "
-                  f"t_f {r['tf_s']:9.1f} s  J_mod {r['J_mod']:.2e}  arcs {r['powered_arcs']}  "
-                  f"{r['wall_time_s']:.0f} s")
+            print(f"{r['file']:24s} {run_name(r['problem'], r.get('overrides')):30s} "
+                  f"{r['status']:14s} {headline(r)}  {r['wall_time_s']:.0f} s")
         else:
             print(f"{r['file']:24s} (no result yet, {r['messages_convergence']} generations)")
     return 0
+
+
+def run_name(problem: str, overrides) -> str:
+    """A run's own problem name: its problem's, marked when overrides changed it."""
+    n = len(overrides or ())
+    return problem if not n else f"{problem}+{n} override{'s' * (n > 1)}"
+
+
+def headline(d: dict) -> str:
+    """A result's figures in its dynamics' own terms: m_f [kg] and TOF [d] for paper 001's
+    problems, x7f, t_f [s] and J_mod for paper 000's."""
+    if "m_f_kg" in d:
+        return (f"m_f {d['m_f_kg']:.4f} kg  TOF {d['tf_s'] / 86400.0:.3f} d  "
+                f"arcs {d['powered_arcs']}")
+    if not d.get("parameters") and not d.get("x7f"):
+        return "no point"
+    return (f"x7f {d['x7f']:.5f}  t_f {d['tf_s']:.1f} s  J_mod {d['J_mod']:.2e}  "
+            f"arcs {d['powered_arcs']}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -477,7 +523,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override a setting, e.g. de.max_generations=5 (repeatable)")
     rq.add_argument("--json", action="store_true", help="print the result as one JSON line last")
     rq.add_argument("--no-wait", action="store_true", help="print the run id and return")
-    rq.add_argument("--timeout", type=float, default=0.0, help="cancel after this many seconds")
+    rq.add_argument("--timeout", type=float, default=0.0, metavar="S",
+                    help="the run's time budget: it ends after S seconds as not_converged with "
+                         "the best point found so far (0: none)")
     rq.add_argument("--service-timeout", type=float, default=60.0)
     rq.set_defaults(fn=cmd_request)
     st = sub.add_parser("status", help="status of one run or of all runs")

@@ -160,12 +160,33 @@ def evaluation_to_result(e, chi, residual_names, *, run_id="", problem="", statu
     return r
 
 
+def row_to_result(p, row, cost, **kw) -> M.TransferResult:
+    """TransferResult of a DE row alone (a run stopped before any route): its chi in the
+    dynamics' parameter names and, for paper 000, its J_mod."""
+    r = M.TransferResult(run_id=kw["run_id"], problem=kw["problem"], status=int(kw["status"]),
+                         error=kw["error"], evaluations=int(kw["evaluations"]),
+                         generations=int(kw["generations"]),
+                         wall_time_s=float(kw["wall_time_s"]))
+    if kw.get("stamp") is not None:
+        r.stamp = kw["stamp"]
+    dyn = registry.dynamics_of(p)
+    if dyn in registry.ROUTES:
+        r.parameter_names = list(registry.ROUTES[dyn].chi_names(p))
+    else:
+        r.parameter_names = list(P.PARAMETER_NAMES)
+        r.j_mod = float(cost)
+        r.tf_s = float(row[P.PARAMETER_NAMES.index("tf_s")])
+    r.parameters = as_float_list(row)
+    return r
+
+
 def result_to_dict(r: M.TransferResult) -> dict:
     """The CLI's --json view: keys as in the stored-solution files (paper 001 problems: the
     stored-solution record's keys, m_f_kg, nodes, legs, ..., merged in)."""
     names = {0: "success", 1: "not_converged", 2: "cancelled", 3: "failed", 4: "invalid_request"}
     d = {
-        "run_id": r.run_id, "problem": r.problem, "status": names.get(r.status, str(r.status)),
+        "run_id": r.run_id, "problem": r.problem, "overrides": list(r.overrides),
+        "status": names.get(r.status, str(r.status)),
         "error": r.error, "x7f": r.x7f, "tf_s": r.tf_s, "J_mod": r.j_mod, "H_f": r.h_f,
         "powered_arcs": r.powered_arcs,
         "residuals": dict(zip(r.residual_names, r.residuals)),

@@ -7,6 +7,7 @@ from a queue, publishing /orbit_opt/convergence every generation and the final
 from __future__ import annotations
 
 import collections
+import math
 import threading
 import time
 import uuid
@@ -46,10 +47,16 @@ class Run:
         self.listeners = []   # callables(Convergence)
         self.progress_listeners = []   # callables(Progress)
         self.state_busy = "running"
+        self.time_budget_s = 0.0       # > 0: the run ends then, with its best point
+        self.overrides = []            # as requested: the catalogue's problem, then these
+        self.budget_hit = False
+        self.best = {}                 # the best point so far (RosPipeline.note_best)
 
     def status_msg(self) -> M.RunStatus:
         now = self.t_end or time.time()
         return M.RunStatus(run_id=self.run_id, problem=self.problem.name, state=self.state,
+                           dynamics=registry.dynamics_of(self.problem),
+                           overrides=list(self.overrides),
                            generation=self.generation, evaluations=self.evaluations,
                            best_j_mod=float(self.best_j),
                            elapsed_s=float(now - self.t_start) if self.t_start else 0.0)
@@ -155,8 +162,12 @@ class DEManager(Node):
             return
 
     # ---- requests ---------------------------------------------------------------------------
-    def submit(self, problem_name, problem_msg, overrides, refresh: bool = True) -> Run:
+    def submit(self, problem_name, problem_msg, overrides, refresh: bool = True,
+               time_budget_s: float = 0.0) -> Run:
         """Validate and queue; raises ProblemError with a message naming the field."""
+        if not (math.isfinite(time_budget_s) and time_budget_s >= 0.0):
+            raise ProblemError(f"time_budget_s: must be a finite number >= 0 (0: none), got "
+                               f"{time_budget_s}")
         if problem_name:
             if refresh and problem_name not in self.catalogue:
                 self._refresh_catalogue(problem_name)
@@ -181,6 +192,8 @@ class DEManager(Node):
             if len(self.queue) >= self.max_queue:
                 raise ProblemError(f"queue full ({self.max_queue} runs waiting)")
             run = Run(uuid.uuid4().hex[:12], p)
+            run.time_budget_s = float(time_budget_s)
+            run.overrides = list(overrides)
             self.runs[run.run_id] = run
             while len(self.runs) > 1000:   # forget the oldest finished runs
                 oldest = next(r for r in self.runs.values())
@@ -202,7 +215,8 @@ class DEManager(Node):
                 resp.accepted, resp.run_id = True, self.tokens[token]
                 return resp
             try:
-                run = self.submit(req.problem_name, req.problem, req.overrides, refresh=False)
+                run = self.submit(req.problem_name, req.problem, req.overrides, refresh=False,
+                                  time_budget_s=req.time_budget_s)
             except ProblemError as exc:
                 resp.accepted, resp.error = False, str(exc)
                 return resp
@@ -251,7 +265,8 @@ class DEManager(Node):
     def on_action_execute(self, goal_handle):
         g = goal_handle.request
         try:
-            run = self.submit(g.problem_name, g.problem, g.overrides)
+            run = self.submit(g.problem_name, g.problem, g.overrides,
+                              time_budget_s=g.time_budget_s)
         except ProblemError as exc:
             goal_handle.abort()
             return SolveTransfer.Result(result=M.TransferResult(
@@ -349,10 +364,21 @@ class DEManager(Node):
         run.state = "running"
         run.t_start = time.time()
         p = run.problem
+        timer = None
+        if run.time_budget_s > 0:
+            def expire():
+                run.budget_hit = True
+                run.cancel.set()
+            timer = threading.Timer(run.time_budget_s, expire)
+            timer.daemon = True
+            timer.start()
         try:
             out = strategies.make(p).run(RosPipeline(self, run))
         except (Cancelled, strategies.Cancelled):
-            self.finish(run, R.STATUS_CANCELLED, "cancelled")
+            if run.budget_hit:
+                self.finish_best(run)
+            else:
+                self.finish(run, R.STATUS_CANCELLED, "cancelled")
             return
         except BatchRejected as exc:
             self.finish(run, R.STATUS_INVALID_REQUEST, f"evaluator rejected the problem: {exc}")
@@ -378,6 +404,37 @@ class DEManager(Node):
         msg.method = out.method
         self.finish(run, status, msg.error, msg)
 
+    def finish_best(self, run: Run):
+        """A run stopped by its time budget: not_converged with the best point it found (a
+        route's record, a polished point, or the DE's best row) and the reason."""
+        b, stage = run.best, run.state_busy
+        why = f"time budget of {run.time_budget_s:g} s reached while {stage}"
+        base = dict(run_id=run.run_id, problem=run.problem.name,
+                      status=R.STATUS_NOT_CONVERGED, evaluations=run.evaluations,
+                      generations=run.generation, wall_time_s=time.time() - run.t_start,
+                      stamp=convert.stamp_now(self))
+        if b.get("record") is not None:
+            error = f"{why}; best point: a route's m_f {b['record']['m_f_kg']:.4f} kg " \
+                    f"({b.get('note') or 'not an exact optimum'})"
+            msg = convert.record_to_result(b["record"], b["chi"], error=error, method="",
+                                           **base)
+        elif b.get("evaluation") is not None:
+            error = f"{why}; best point: a polished point, J_mod {b['evaluation'].j_mod:.3e}"
+            msg = convert.evaluation_to_result(b["evaluation"], b["chi"], b["residual_names"],
+                                               error=error, **base)
+        elif b.get("row") is not None:
+            what = (f"J_mod {b['cost']:.3e}" if registry.dynamics_of(run.problem) == MEE else
+                    f"energy-optimal m_f {-b['cost']:.4f} kg" if b["cost"] < 0 else
+                    "no converged row")
+            error = f"{why}; best point: the DE's best row ({what}), not refined"
+            msg = convert.row_to_result(run.problem, b["row"], b["cost"], error=error, **base)
+        else:
+            error = f"{why}; no point evaluated yet"
+            msg = None
+        if msg is not None:
+            msg.method = getattr(run.problem, "method", "")
+        self.finish(run, R.STATUS_NOT_CONVERGED, error, msg)
+
     def finish(self, run: Run, status: int, error: str, msg: M.TransferResult | None = None):
         if run.done.is_set():
             return
@@ -386,6 +443,7 @@ class DEManager(Node):
                                    error=error, stamp=convert.stamp_now(self),
                                    evaluations=run.evaluations, generations=run.generation,
                                    wall_time_s=time.time() - (run.t_start or time.time()))
+        msg.overrides = list(run.overrides)
         # the result is set before the state says done: GetResult reads the state first
         run.result = msg
         run.t_end = time.time()

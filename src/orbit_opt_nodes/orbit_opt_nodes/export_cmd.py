@@ -109,7 +109,8 @@ def read_mcap(path: str):
     if not result.solution_json and catalog is not None:
         for p in catalog.problems:
             if p.name == result.problem:
-                problem = problem_from_msg(p)
+                # the problem the run solved: the catalogue's, with the run's overrides
+                problem = problem_from_msg(p).with_overrides(list(result.overrides))
     return rec, problem, result.run_id
 
 

@@ -6,7 +6,9 @@ re-encode on the way. A run's file opens at its first message and closes, with a
 reach it after the latched result); the latest problem catalogue is copied into each new file.
 The standard visualization messages (MarkerArray, Path) have no run_id: they carry their
 result's stamp in their headers (viz.py) and are filed under the run whose TransferResult has
-that stamp, whichever of the two arrives first (held here until the result comes).
+that stamp, whichever of the two arrives first (held here until the result comes). The graph's
+health (/diagnostics: evaluators, re-sends, audits, run state) and its log lines (/rosout)
+have no run either: each goes into every run's file open when it arrives.
 Optional: one file for the whole session (parameter per_session). Files are flushed every
 `flush_period_s`, so a SIGKILL loses at most that much; SIGINT/SIGTERM close them cleanly.
 """
@@ -15,8 +17,10 @@ from __future__ import annotations
 import os
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Log
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from orbit_opt_msgs import msg as M
@@ -25,7 +29,12 @@ from . import common
 from . import viz_topics as viz   # not viz itself: numpy and the core would slow the start
 from .runlog import RunLogWriter
 
-CATALOG, RUN_ID, RESULT_STAMP = "catalog", "run_id", "result_stamp"   # how a message finds its run
+# how a message finds its run: the catalogue goes into every file; the graph's health and
+# logs (no run_id) into every run's file open when they arrive
+CATALOG, RUN_ID, RESULT_STAMP, OPEN_RUNS = "catalog", "run_id", "result_stamp", "open_runs"
+ROSOUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                    reliability=ReliabilityPolicy.RELIABLE)   # as rcl publishes /rosout
 TOPICS = [  # topic, type, class, qos, how it is filed
     (f"{common.NS}/problems", "orbit_opt_msgs/msg/ProblemCatalog", M.ProblemCatalog, common.LATCHED, CATALOG),
     (f"{common.NS}/convergence", "orbit_opt_msgs/msg/Convergence", M.Convergence, common.STREAM, RUN_ID),
@@ -34,6 +43,9 @@ TOPICS = [  # topic, type, class, qos, how it is filed
     (viz.MARKERS_TOPIC, "visualization_msgs/msg/MarkerArray", viz.MarkerArray, viz.QOS, RESULT_STAMP),
     (viz.PATH_TOPIC, "nav_msgs/msg/Path", viz.Path, viz.QOS, RESULT_STAMP),
     (f"{common.NS}/result", "orbit_opt_msgs/msg/TransferResult", M.TransferResult, common.LATCHED, RUN_ID),
+    (common.DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray,
+     common.DIAGNOSTICS, OPEN_RUNS),
+    ("/rosout", "rcl_interfaces/msg/Log", Log, ROSOUT, OPEN_RUNS),
 ]
 RESULT_TOPIC = f"{common.NS}/result"
 PENDING_MAX = 16   # stamps of visualization messages waiting for their result
@@ -71,6 +83,7 @@ class Recorder(Node):
         self.finished: set[str] = set()
         self.closing: dict = {}   # run_id -> one-shot timer
         self.catalog = None   # (bytes, log_time, publish_time)
+        self.health: dict = {}   # diagnostic status name -> its latest /diagnostics record
         self.result_stamps: dict[int, str] = {}   # result stamp -> run_id, while its file is open
         self.pending: dict[int, list] = {}        # result stamp -> records waiting for the result
         self.early: dict[str, list] = {}          # run_id -> history from before this start
@@ -106,6 +119,16 @@ class Recorder(Node):
         if how == RESULT_STAMP:
             self.file_by_result_stamp(pub, (topic, tname, data, now, pub, qos))
             return
+        if how == OPEN_RUNS:
+            if topic == "/rosout" and msg.name == self.get_name():
+                return            # not our own log lines: each would be written as it is logged
+            if topic == common.DIAGNOSTICS_TOPIC and msg.status:
+                # the latest of each publisher opens the next run's file: its health at the
+                # start, however short the run
+                self.health[msg.status[0].name] = (topic, tname, data, now, pub, qos)
+            for w in self.writers.values():
+                w.write(topic, tname, data, now, pub, qos)
+            return
         run_id = msg.run_id
         if not run_id or run_id in self.finished and topic != RESULT_TOPIC:
             return
@@ -130,6 +153,8 @@ class Recorder(Node):
             if self.catalog is not None:
                 cdata, ct, cp = self.catalog
                 w.write(TOPICS[0][0], TOPICS[0][1], cdata, ct, cp, TOPICS[0][3])
+            for snapshot in self.health.values():
+                w.write(*snapshot)
             for held in self.early.pop(run_id, []):
                 w.write(*held)
             self.get_logger().info(f"run {run_id}: recording {w.path}")

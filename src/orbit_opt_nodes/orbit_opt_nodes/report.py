@@ -12,7 +12,7 @@ from orbit_opt.views import plots, scene
 
 from . import common, viz
 from .convert import result_to_dict
-from .runlog import LogError, read_messages
+from .runlog import LogError, being_written, read_messages
 
 
 def load_run(path: str) -> dict:
@@ -195,6 +195,9 @@ def markdown(s: dict) -> str:
 def list_runs(directory: str) -> list[dict]:
     rows = []
     for path in sorted(glob.glob(os.path.join(directory, "*.mcap")), key=os.path.getmtime):
+        if being_written(path):
+            rows.append({"file": os.path.basename(path), "recording": True})
+            continue
         try:
             run = load_run(path)
         except LogError as exc:

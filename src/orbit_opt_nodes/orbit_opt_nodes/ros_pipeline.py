@@ -50,7 +50,24 @@ class RosPipeline:
                 (lambda resp: accept(convert.job_result_from_response(resp))))
         except Cancelled:
             raise StrategyCancelled()
-        return [None if r is None else convert.job_result_from_response(r) for r in resps]
+        results = [None if r is None else convert.job_result_from_response(r) for r in resps]
+        for r in results:
+            self.note_best(r)
+        return results
+
+    def note_best(self, r):
+        """Keep the best point a job returned (for a run stopped by its time budget): the
+        highest-m_f record (paper 001), else the lowest-J_mod evaluation (paper 000)."""
+        b = self.run.best
+        if r is None or r.chi is None:
+            return
+        if r.record is not None and "m_f_kg" in r.record:
+            if b.get("record") is None or r.record["m_f_kg"] > b["record"]["m_f_kg"]:
+                b.update(record=r.record, chi=np.asarray(r.chi), note=r.note)
+        elif r.evaluation is not None and b.get("record") is None and (
+                b.get("evaluation") is None or r.evaluation.j_mod < b["evaluation"].j_mod):
+            b.update(evaluation=r.evaluation, chi=np.asarray(r.chi),
+                     residual_names=[f"r{i}" for i in range(len(r.evaluation.residuals))])
 
     def refine_final(self, chi):
         """The refiner node's polish (None when there is none or it does not answer)."""
@@ -81,6 +98,9 @@ class RosPipeline:
         run.generation = gen.index
         run.evaluations = self._evals_before + gen.evaluations
         run.best_j = gen.best_cost
+        if np.isfinite(gen.best_cost) and (run.best.get("row") is None
+                                           or gen.best_cost <= run.best["cost"]):
+            run.best.update(row=np.asarray(gen.best, float), cost=float(gen.best_cost))
         elapsed = time.time() - run.t_start
         conv = M.Convergence(
             stamp=convert.stamp_now(m), run_id=run.run_id, generation=gen.index,

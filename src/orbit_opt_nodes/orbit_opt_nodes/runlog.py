@@ -11,6 +11,7 @@ rosbag2_cpp sequential_writer.cpp open/close): `ros2 bag info` then names the di
 """
 from __future__ import annotations
 
+import fcntl
 import importlib
 import json
 import os
@@ -158,6 +159,9 @@ class RunLogWriter:
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self.path = path
         self._fh = open(path, "wb")
+        # held while the file is being written, released at close or when the process dies:
+        # a reader tells a recording file from a truncated one by it (being_written)
+        fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         self._w = Writer(self._fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._w.start(profile="ros2", library=LIBRARY)
         self._schemas = {}
@@ -215,6 +219,21 @@ class RunLogWriter:
             self._add_bag_metadata()
             self._w.finish()
             self._fh.close()
+
+
+def being_written(path: str) -> bool:
+    """Whether a recorder is writing the file now (it holds its lock; a recorder that was
+    killed holds none, so its file reads as truncated, not as recording)."""
+    try:
+        with open(path, "rb") as fh:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return True
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+    except OSError:
+        return False
+    return False
 
 
 def bag_metadata(file_name: str, topics: dict, counts: dict, t_first: int, t_last: int) -> dict:
