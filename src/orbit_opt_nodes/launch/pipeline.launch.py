@@ -7,7 +7,7 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
@@ -30,6 +30,20 @@ def generate_launch_description():
             "params_file", default_value=default_params,
             description="the graph's parameter file, one block per node (default: the "
                         "package's config/orbit_opt.yaml)"),
+        DeclareLaunchArgument(
+            "network", default_value="local",
+            description="local (default): the graph is reachable from this machine only "
+                        "(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); multihost: evaluators on "
+                        "other hosts may join (docs/multihost.md)"),
+        DeclareLaunchArgument(
+            "peers", default_value="",
+            description="multihost without multicast: the other hosts, host;host "
+                        "(ROS_STATIC_PEERS)"),
+        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST", condition=IfCondition(
+            PythonExpression(["'", LaunchConfiguration("network"), "' == 'local'"]))),
+        SetEnvironmentVariable("ROS_STATIC_PEERS", LaunchConfiguration("peers"),
+                               condition=IfCondition(PythonExpression(
+                                   ["'", LaunchConfiguration("peers"), "' != ''"]))),
         DeclareLaunchArgument(
             "evaluators", default_value="2",
             description="number of evaluator nodes (evaluator_1..N) started here; one per core "

@@ -44,6 +44,24 @@ def default_params_file() -> str | None:
     return path if os.path.exists(path) else None
 
 
+def network_env(env: dict, network: str, peers: str | None) -> dict:
+    """The graph's discovery. "local" (the default): reachable from this machine only
+    (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). "multihost": evaluators on other hosts may
+    join, by multicast on the subnet; with `peers` (host;host;...) multicast is off and the
+    graph talks to this machine and, by unicast, the hosts named (ROS_STATIC_PEERS), which
+    must name this host in theirs."""
+    env = dict(env)
+    if network == "local":
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env.pop("ROS_STATIC_PEERS", None)
+    elif peers:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env["ROS_STATIC_PEERS"] = peers
+    else:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+    return env
+
+
 def cmd_up(args) -> int:
     params = args.params_file or default_params_file()
     if args.params_file and not os.path.exists(args.params_file):
@@ -63,6 +81,10 @@ def cmd_up(args) -> int:
     for k in range(1, args.evaluators + 1):
         specs.append((f"evaluator_{k}", _node_cmd("evaluator", *pf, "-r",
                                                           f"__node:=evaluator_{k}")))
+    if args.peers and args.network != "multihost":
+        print("orbit-opt up: --peers needs --network multihost", file=sys.stderr)
+        return 2
+    env = network_env(dict(os.environ), args.network, args.peers)
     procs = []
     stopping = {"flag": False}
 
@@ -86,9 +108,12 @@ def cmd_up(args) -> int:
     for name, cmd in specs:
         out = open(os.path.join(log_dir, f"{name}.log"), "w") if log_dir else None
         procs.append((name, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                             preexec_fn=reset_child_signals)))
+                                             preexec_fn=reset_child_signals, env=env)))
+    reach = ("this machine only" if args.network == "local" else
+             "other hosts too" + (f" (static peers {args.peers})" if args.peers else ""))
     print(f"orbit-opt up: started {', '.join(n for n, _ in specs)} "
-          f"(pid {os.getpid()}); Ctrl-C or SIGTERM stops all", flush=True)
+          f"(pid {os.getpid()}), reachable from {reach}; Ctrl-C or SIGTERM stops all",
+          flush=True)
     code = 0
     while not stopping["flag"]:
         for name, p in procs:
@@ -512,6 +537,11 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--log-dir", default=None, help="write each node's output to DIR/<node>.log")
     up.add_argument("--batch-timeout", type=float, default=60.0,
                     help="seconds before an unanswered batch is re-dispatched")
+    up.add_argument("--network", choices=("local", "multihost"), default="local",
+                    help="local (default): the graph is reachable from this machine only; "
+                         "multihost: evaluators on other hosts may join (docs/multihost.md)")
+    up.add_argument("--peers", default=None, metavar="HOST;HOST",
+                    help="multihost without multicast: the other hosts (ROS_STATIC_PEERS)")
     up.add_argument("--params-file", default=None, metavar="FILE",
                     help="the graph's parameter file, one block per node (default: the "
                          "installed config/orbit_opt.yaml); the options above override it")
