@@ -25,8 +25,9 @@ from orbit_opt_nodes import export_cmd
 EXAMPLES = os.path.join(rosutil.ROOT, "examples")
 CLI = os.path.join(rosutil.LIBEXEC, "orbit-opt")
 
-# Short settings per example: enough to converge on this file's problems (each solved in a
-# local scan of seeds), small enough for CI.
+# Short settings per example where they are also quicker (a smaller DE on the flyby chain
+# picks a worse candidate whose route takes longer than the default's, measured), else the
+# file's own.
 SHORT = {
     "leo-plane-change.yaml": [],
     "earth-asteroid.yaml": ["search.population=8", "search.generations=2",

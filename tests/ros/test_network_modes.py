@@ -25,7 +25,9 @@ def _up(h, *args):
 
 def _problems(h, host: str, **env) -> subprocess.CompletedProcess:
     """`orbit-opt problems` from a host, with that host's default discovery (or `env`)."""
-    return subprocess.run(["ip", "netns", "exec", h.ns[host], CLI, "problems"],
+    # 10 s: discovery on a segment takes well under a second here
+    return subprocess.run(["ip", "netns", "exec", h.ns[host], CLI, "problems",
+                           "--service-timeout", "10"],
                           env={**h.env(), **env}, capture_output=True, text=True, timeout=120)
 
 

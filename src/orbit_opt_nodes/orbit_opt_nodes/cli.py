@@ -439,7 +439,8 @@ def cmd_problems(args) -> int:
     from . import common
     c = _Client()
     try:
-        r = c.call(S.ListProblems, f"{common.NS}/list_problems", S.ListProblems.Request())
+        r = c.call(S.ListProblems, f"{common.NS}/list_problems", S.ListProblems.Request(),
+                   timeout=args.service_timeout)
         for p in r.problems:
             print(f"{p.name:22s} {p.description}")
         return 0
@@ -574,6 +575,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--show", metavar="NAME", help="print a built-in problem as a problem file")
     pr.add_argument("--schema", metavar="DYNAMICS",
                     help="print the JSON Schema of a dynamics' problem files")
+    pr.add_argument("--service-timeout", type=float, default=30.0)
     pr.set_defaults(fn=cmd_problems)
     rp = sub.add_parser("report", help="figures and summary of a run, from its MCAP log")
     rp.add_argument("log")
