@@ -1,6 +1,6 @@
 """Multi-host figures (issue 13): the scenarios of tests/ros/test_multihost.py in network
 namespaces, with their measured times, and the lossy link with and without the Fast DDS
-profile config/fastdds_lossy_links.xml.
+profile src/orbit_opt_nodes/config/fastdds_lossy_links.xml.
 
   sudo python bench/multihost.py        (root: it makes network namespaces)
 
@@ -36,9 +36,9 @@ def run(extra_env: dict, select: str | None = None) -> list[dict]:
 
 def main():
     figures = run({})
-    profile = os.path.join(ROOT, "config", "fastdds_lossy_links.xml")
+    profile = os.path.join(ROOT, "src", "orbit_opt_nodes", "config", "fastdds_lossy_links.xml")
     for f in run({"MULTIHOST_FASTDDS_PROFILE": profile}, select="loss"):
-        f["case"] += ", with config/fastdds_lossy_links.xml"
+        f["case"] += ", with src/orbit_opt_nodes/config/fastdds_lossy_links.xml"
         figures.append(f)
     for f in figures:
         print(json.dumps(f), file=sys.stderr)

@@ -60,7 +60,10 @@ def test_the_default_graph_is_reachable_from_its_own_machine_only(hosts):
 
 
 def test_multihost_mode_lets_another_host_in_by_multicast(hosts):
-    _up(hosts, "--network", "multihost")
+    up = _up(hosts, "--network", "multihost")
+    env = _child_env(up.pid)
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert os.path.exists(env["FASTRTPS_DEFAULT_PROFILES_FILE"])   # the lossy-links profile
     there = _problems(hosts, "B")
     assert there.returncode == 0 and "paper000-global" in there.stdout, there.stderr
 

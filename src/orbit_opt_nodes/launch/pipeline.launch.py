@@ -41,6 +41,12 @@ def generate_launch_description():
                         "(ROS_STATIC_PEERS)"),
         SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST", condition=IfCondition(
             PythonExpression(["'", LaunchConfiguration("network"), "' == 'local'"]))),
+        # multihost: the package's Fast DDS profile for lossy links (docs/multihost.md)
+        SetEnvironmentVariable("FASTRTPS_DEFAULT_PROFILES_FILE", os.environ.get(
+            "FASTRTPS_DEFAULT_PROFILES_FILE", os.path.join(
+                get_package_share_directory("orbit_opt_nodes"), "config",
+                "fastdds_lossy_links.xml")), condition=IfCondition(PythonExpression(
+                    ["'", LaunchConfiguration("network"), "' == 'multihost'"]))),
         SetEnvironmentVariable("ROS_STATIC_PEERS", LaunchConfiguration("peers"),
                                condition=IfCondition(PythonExpression(
                                    ["'", LaunchConfiguration("peers"), "' != ''"]))),

@@ -48,8 +48,8 @@ def network_env(env: dict, network: str, peers: str | None) -> dict:
     """The graph's discovery. "local" (the default): reachable from this machine only
     (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). "multihost": evaluators on other hosts may
     join, by multicast on the subnet; with `peers` (host;host;...) multicast is off and the
-    graph talks to this machine and, by unicast, the hosts named (ROS_STATIC_PEERS), which
-    must name this host in theirs."""
+    graph talks to this machine and, by unicast, the hosts named (ROS_STATIC_PEERS). In
+    multihost mode the package's Fast DDS profile for lossy links is loaded too."""
     env = dict(env)
     if network == "local":
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -59,7 +59,20 @@ def network_env(env: dict, network: str, peers: str | None) -> dict:
         env["ROS_STATIC_PEERS"] = peers
     else:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+    profile = lossy_links_profile()
+    if network == "multihost" and profile and "FASTRTPS_DEFAULT_PROFILES_FILE" not in env:
+        # quick repair of lost frames between hosts (docs/multihost.md#lossy-links)
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = profile
     return env
+
+
+def lossy_links_profile() -> str | None:
+    """The installed Fast DDS profile for links between hosts (None when not installed)."""
+    params = default_params_file()
+    if params is None:
+        return None
+    path = os.path.join(os.path.dirname(params), "fastdds_lossy_links.xml")
+    return path if os.path.exists(path) else None
 
 
 def cmd_up(args) -> int:
