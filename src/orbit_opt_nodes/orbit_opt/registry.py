@@ -10,7 +10,6 @@ loader, added to the three tables below.
 """
 from __future__ import annotations
 
-import copy
 import json
 import logging
 import os
@@ -138,18 +137,11 @@ def load_problem_file(path: str):
 
 
 def _kernels_from(data, base_dir: str):
-    """data with each body's relative SPK kernel path made absolute from base_dir (the only
-    file paths a problem holds: interplanetary definitions' `bodies.<name>.spk.path`)."""
-    bodies = data.get("definition", {}).get("bodies") if isinstance(data, dict) \
-        and isinstance(data.get("definition"), dict) else None
-    if not isinstance(bodies, dict):
-        return data
-    data = copy.deepcopy(data)
-    for body in data["definition"]["bodies"].values():
-        spk = body.get("spk") if isinstance(body, dict) else None
-        if isinstance(spk, dict) and isinstance(spk.get("path"), str) \
-                and not os.path.isabs(spk["path"]):
-            spk["path"] = os.path.normpath(os.path.join(base_dir, spk["path"]))
+    """data with its definition's relative SPK kernel paths made absolute from base_dir (the
+    only file paths a problem holds: interplanetary definitions' `bodies.<name>.spk.path`)."""
+    if isinstance(data, dict) and isinstance(data.get("definition"), dict):
+        return {**data, "definition": interplanetary_problem.resolve_kernel_paths(
+            data["definition"], base_dir)}
     return data
 
 

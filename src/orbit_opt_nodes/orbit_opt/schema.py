@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import math
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, ConfigDict, Field, Strict, TypeAdapter, ValidationError
@@ -51,16 +50,19 @@ Interval = Annotated[tuple[Finite, Finite], AfterValidator(_ordered)]
 Box = Annotated[tuple[Finite, Finite], AfterValidator(_strictly_ordered)]
 
 
+def _field_parts(loc) -> tuple:
+    """A pydantic error location without the tags pydantic adds for unions and function
+    validators: only the keys and indices a user writes."""
+    return tuple(p for p in loc if isinstance(p, int) or (
+        isinstance(p, str) and not p.startswith(("function-", "tagged-union")) and "[" not in p))
+
+
 def path_of(loc) -> str:
     """A pydantic error location as the dotted path users write: ("nodes", 1, "body") ->
-    "nodes[1].body"; the tags pydantic adds for unions and function validators are dropped."""
+    "nodes[1].body"."""
     out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif isinstance(part, str) and not part.startswith(("function-", "tagged-union")) \
-                and "[" not in part:
-            out += f".{part}" if out else part
+    for part in _field_parts(loc):
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
     return out
 
 
@@ -116,9 +118,7 @@ def validate(target, data, where: tuple = ()):
         return TypeAdapter(target).validate_python(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = tuple(where) + tuple(p for p in err["loc"] if isinstance(p, int) or (
-            isinstance(p, str) and not p.startswith(("function-", "tagged-union"))
-            and "[" not in p))
+        loc = tuple(where) + _field_parts(err["loc"])
         inner = (err.get("ctx") or {}).get("error")
         if isinstance(inner, FieldError):
             # a check spanning fields (a validator, __post_init__) names its field below the
@@ -275,8 +275,3 @@ def to_yaml(doc: dict, header: str = "") -> str:
     body = yaml.dump(doc, Dumper=Dumper, sort_keys=False, width=100, allow_unicode=True)
     lead = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
     return lead + body
-
-
-def finite(x) -> bool:
-    """Whether x is a finite int or float (not a bool)."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -243,14 +243,15 @@ def _load_file(path: str):
         raise SystemExit(f"orbit-opt: {path}: {exc}") from None
 
 
-def _define(c, path: str, timeout: float) -> str:
-    """Validate the file here (errors with their line), then store it in the graph's
-    catalogue; its relative kernel paths are sent resolved. Returns the problem's name."""
+def _define(c, path: str, timeout: float, p=None) -> str:
+    """Validate the file here (errors with their line), unless p is its problem already,
+    then store it in the graph's catalogue; its relative kernel paths are sent resolved.
+    Returns the problem's name."""
     from orbit_opt import registry
     from orbit_opt_msgs import srv as S
 
     from . import common
-    p = _load_file(path)
+    p = p if p is not None else _load_file(path)
     text = json.dumps(registry.problem_document(p))
     r = c.call(S.DefineProblem, f"{common.NS}/define_problem",
                S.DefineProblem.Request(problem_file=text), timeout=timeout)
@@ -261,15 +262,16 @@ def _define(c, path: str, timeout: float) -> str:
 
 def cmd_define(args) -> int:
     from orbit_opt import registry
+    p = _load_file(args.file)
     if args.check:
-        print(_load_file(args.file).name)
+        print(p.name)
     else:
         c = _Client()
         try:
-            print(_define(c, args.file, args.service_timeout))
+            print(_define(c, args.file, args.service_timeout, p))
         finally:
             c.close()
-    for k, v in registry.derived_values(_load_file(args.file)).items():
+    for k, v in registry.derived_values(p).items():
         print(f"  derived: definition.{k} = {json.dumps(v)}", file=sys.stderr)
     return 0
 
@@ -471,12 +473,12 @@ def _show(args) -> int:
             return 2
         print(json.dumps(registry.json_schema(args.schema), indent=2))
         return 0
-    found = [p for p in catalogue.builtin_all() if p.name == args.show]
-    if not found:
-        print(f"orbit-opt: no built-in problem {args.show!r} (orbit-opt problems lists them)",
-              file=sys.stderr)
+    from orbit_opt.errors import ProblemError
+    try:
+        p = catalogue.builtin(args.show)
+    except ProblemError as exc:
+        print(f"orbit-opt: {exc}", file=sys.stderr)
         return 2
-    p = found[0]
     header = (f"{p.name}: a problem file (docs/problem-files.md); edit it, give it a name of "
               f"your own,\nthen `orbit-opt request FILE`.")
     derived = registry.derived_values(p)

@@ -162,21 +162,14 @@ def evaluation_to_result(e, chi, residual_names, *, run_id="", problem="", statu
 
 def row_to_result(p, row, cost, **kw) -> M.TransferResult:
     """TransferResult of a DE row alone (a run stopped before any route): its chi in the
-    dynamics' parameter names and, for paper 000, its J_mod."""
-    r = M.TransferResult(run_id=kw["run_id"], problem=kw["problem"], status=int(kw["status"]),
-                         error=kw["error"], evaluations=int(kw["evaluations"]),
-                         generations=int(kw["generations"]),
-                         wall_time_s=float(kw["wall_time_s"]))
-    if kw.get("stamp") is not None:
-        r.stamp = kw["stamp"]
+    dynamics' parameter names and, for paper 000, its J_mod; kw as evaluation_to_result's."""
+    r = evaluation_to_result(None, row, [], **kw)
     dyn = registry.dynamics_of(p)
     if dyn in registry.ROUTES:
         r.parameter_names = list(registry.ROUTES[dyn].chi_names(p))
     else:
-        r.parameter_names = list(P.PARAMETER_NAMES)
         r.j_mod = float(cost)
         r.tf_s = float(row[P.PARAMETER_NAMES.index("tf_s")])
-    r.parameters = as_float_list(row)
     return r
 
 

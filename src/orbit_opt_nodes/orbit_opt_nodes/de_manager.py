@@ -383,6 +383,9 @@ class DEManager(Node):
         except BatchRejected as exc:
             self.finish(run, R.STATUS_INVALID_REQUEST, f"evaluator rejected the problem: {exc}")
             return
+        finally:
+            if timer is not None:      # a run that ended first must not be cancelled later
+                timer.cancel()
         status = R.STATUS_SUCCESS if out.status == "converged" else R.STATUS_NOT_CONVERGED
         if out.record is not None or registry.dynamics_of(p) != MEE:
             msg = convert.record_to_result(

@@ -209,8 +209,9 @@ class Node:
                              exc.path) from None
 
 
-def _resolve_kernels(d, base_dir: str):
-    """d with each body's relative SPK path taken from base_dir."""
+def resolve_kernel_paths(d, base_dir: str):
+    """The definition d with each body's relative SPK kernel path taken from base_dir (a
+    copy; d itself when it declares no bodies)."""
     if not (isinstance(d, dict) and isinstance(d.get("bodies"), dict)):
         return d
     d = copy.deepcopy(d)
@@ -443,7 +444,7 @@ class InterplanetaryProblem:
             definition (e.g. ("nodes", 1, "body")), the message starting with it.
         """
         if base_dir is not None:
-            d = _resolve_kernels(d, base_dir)
+            d = resolve_kernel_paths(d, base_dir)
         return validate(cls, d)
 
     def with_spacecraft(self, **kw) -> "InterplanetaryProblem":

@@ -104,7 +104,7 @@ def _cell(text: str) -> str:
     return " ".join(str(text).split()).replace("|", "\\|")
 
 
-def _rows(node: dict, defs: dict, path: str, out: list, variants: list, required=True):
+def _rows(node: dict, defs: dict, path: str, out: list, variants: list):
     """Append (path, type, default, range, description) rows for node's fields."""
     node = _resolve(node, defs)
     props = node.get("properties")
@@ -148,7 +148,7 @@ def _table(rows: list) -> list:
     return lines
 
 
-def _section(title: str, node: dict, defs: dict, path: str = "") -> list:
+def _section(node: dict, defs: dict, path: str = "") -> list:
     rows, variants = [], []
     _rows(node, defs, path, rows, variants)
     lines = _table(rows)
@@ -161,7 +161,7 @@ def _section(title: str, node: dict, defs: dict, path: str = "") -> list:
                           + (f" (`type: {tag}`)" if tag else ""), ""]
             if alt.get("description"):
                 lines += [_cell(alt["description"]), ""]
-            lines += _section("", alt, defs, where)
+            lines += _section(alt, defs, where)
     return lines
 
 
@@ -174,7 +174,7 @@ def page() -> str:
         out += [f"## `dynamics: {dyn}`: {TITLES.get(dyn, dyn)}", ""]
         if s.get("description"):
             out += [_cell(s["description"]), ""]
-        out += _section("", s, defs) + [""]
+        out += _section(s, defs) + [""]
     return "\n".join(out).rstrip() + "\n"
 
 

@@ -16,6 +16,7 @@ wrong problem fails with a message instead of exporting another trajectory.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +67,18 @@ def _unit(x: np.ndarray) -> np.ndarray:
 
 def _clip(t, lo, hi) -> np.ndarray:
     return np.clip(np.asarray(t, float), lo, hi)
+
+
+@contextmanager
+def _malformed(what: str):
+    """A record read inside: a missing or malformed key becomes an ExportError naming
+    `what` record it is (ExportErrors pass through)."""
+    try:
+        yield
+    except ExportError:
+        raise
+    except (KeyError, IndexError, TypeError, ValueError) as exc:   # ProblemError is one
+        raise ExportError(f"record: a {what} key missing or malformed ({exc!r})") from None
 
 
 def _mass_check(where: str, m_kg: float, rec_kg) -> None:
@@ -200,7 +213,7 @@ def two_body_source(rec: dict, frame: Frame) -> Source:
         On a missing key, a leg that is not bang-bang or does not propagate, or a final mass
         other than the record's m_f_kg.
     """
-    try:
+    with _malformed("two-body"):
         sc = rec["spacecraft"]
         mu = float(rec["mu_sun_km3_s2"])
         t_dep = float(rec["legs"][0]["t0_mjd2000"])
@@ -217,10 +230,6 @@ def two_body_source(rec: dict, frame: Frame) -> Source:
             leg, m_kg, n = _two_body_leg(rec, k, t_dep, frame, scaling, prop)
             legs.append(leg)
             n_sw += n
-    except ExportError:
-        raise
-    except (KeyError, IndexError, TypeError, ValueError) as exc:   # ProblemError is one
-        raise ExportError(f"record: a two-body key missing or malformed ({exc!r})") from None
     _mass_check("record", m_kg, rec.get("m_f_kg"))
     comments = [
         "Paper 001 heliocentric transfer; each leg re-propagated from the record's x0, "
@@ -324,7 +333,7 @@ def cr3bp_source(rec: dict, frame: Frame, epoch0_ns: int) -> Source:
         On a missing key, a segment that is not bang-bang or does not propagate, or a final
         mass other than the record's m_f_kg.
     """
-    try:
+    with _malformed("CR3BP"):
         s = rec["spacecraft"]
         sc = Spacecraft(m0_kg=float(s["m0_kg"]), thrust_n=float(s["thrust_n"]),
                         isp_s=float(s["isp_s"]), g0_m_s2=float(s["g0_m_s2"]))
@@ -342,10 +351,6 @@ def cr3bp_source(rec: dict, frame: Frame, epoch0_ns: int) -> Source:
             leg, m_kg, n = _cr3bp_leg(rec, k, solver, sc, c, to_frame, t_dep_tu)
             legs.append(leg)
             n_sw += n
-    except ExportError:
-        raise
-    except (KeyError, IndexError, TypeError, ValueError) as exc:   # ProblemError is one
-        raise ExportError(f"record: a CR3BP key missing or malformed ({exc!r})") from None
     _mass_check("record", m_kg, rec.get("m_f_kg"))
     dep, arr = rec.get("departure", {}), rec.get("arrival", {})
     comments = [
