@@ -69,8 +69,9 @@ def test_an_idle_evaluator_not_holding_a_request_gets_it_again_after_the_grace()
     _beat(d, [], t0 + 10.5)
     assert d._triage(e, [SVC], 60.0, t0 + 10.5) == "resend"   # 10.5 s, not 60 s
     assert d.stats["lost"] == 1 and "idle" in d.node.log.lines[-1]
-    # sent again on a new client: the old one's writer may hold the lost request in order
-    assert d.node.destroyed == ["the old client"] and SVC not in d._clients
+    # sent again on the same client: a new client's endpoints would have to be discovered by
+    # the evaluator first, which takes seconds on a lossy link (docs/multihost.md)
+    assert d.node.destroyed == [] and d._clients[SVC] == "the old client"
 
 
 def test_a_busy_evaluator_is_waited_for_until_the_batch_timeout():

@@ -13,24 +13,29 @@ import sys
 import threading
 import time
 
-import pytest
-
 import netns
+import pytest
 import rosutil
-from paths import SUPPORT
+from paths import INSTALL, SUPPORT
 from rosutil import CONT_SHORT
 
 REASON = netns.available()
+NFT = netns.nft_reason() if REASON is None else REASON
+# frame loss: hostC's user-space link (any kernel with TUN), and, where nftables is installed,
+# a kernel drop rule on hostD's veth. The first always runs; the figure names the mechanism.
+LOSS_LINKS = [("C", "user-space relay")] + ([("D", "nftables numgen drop")] if NFT is None else [])
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"network namespaces: {REASON}")
 
 # DE only (no candidate gets under the polishing threshold): ~8000 rows, some 10 s on one evaluator
 DE_RUN = ["method=ihm", "de.population=40", "de.max_generations=200", "de.seed=7",
           "refinement.candidates=2"]
-# on the lossy link every lost frame waits for a DDS repair (heartbeat period 3 s): fewer rows
-LOSSY_RUN = ["method=ihm", "de.population=40", "de.max_generations=8", "de.seed=7",
+# every generation is one round trip to the evaluator
+LOSSY_RUN = ["method=ihm", "de.population=40", "de.max_generations=30", "de.seed=7",
              "refinement.candidates=2"]
 CLIENT = os.path.join(SUPPORT, "multihost_client.py")
 OUTAGE_S = 30.0
+LOSSY_LINKS_PROFILE = os.path.join(INSTALL, "orbit_opt_nodes", "share", "orbit_opt_nodes", "config",
+                                   "fastdds_lossy_links.xml")
 
 
 def _figure(**kw):
@@ -43,9 +48,11 @@ def _figure(**kw):
 @pytest.fixture(scope="module")
 def hosts(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("multihost")
-    # hostC's link is the user-space one that can lose and delay frames (no netem here)
-    profile = os.environ.get("MULTIHOST_FASTDDS_PROFILE")   # bench/multihost.py compares
-    h = netns.Hosts(("A", "B", "C"), impaired=("C",), tmp=tmp,
+    # hostC's link is the user-space one that can lose and delay frames (no netem here).
+    # Every node loads the Fast DDS profile that multihost mode loads (orbit-opt up
+    # --network multihost); MULTIHOST_FASTDDS_PROFILE="" runs Fast DDS's defaults instead
+    profile = os.environ.get("MULTIHOST_FASTDDS_PROFILE", LOSSY_LINKS_PROFILE)
+    h = netns.Hosts(("A", "B", "C") + (("D",) if NFT is None else ()), impaired=("C",), tmp=tmp,
                     env={"FASTRTPS_DEFAULT_PROFILES_FILE": profile} if profile else None)
     h.tmp = tmp
     h.runs = tmp / "runs"
@@ -200,18 +207,41 @@ def test_link_down_during_de_waits_then_resumes_with_the_same_result(on_b, de_re
             restore_to_resumed_s=back["t"] - t_up, wall_s=ev["result"]["wall_time_s"])
 
 
-def test_packet_loss_and_delay_give_the_same_result(hosts, lossy_reference):
-    """10 % of the frames lost and 100 ms delay each way (as netem loss 10% delay 100ms)."""
+def _resends(ev) -> int:
+    """Requests the manager declared lost and sent again during the client's run."""
+    d = ev["dispatch"]
+    return int(d["last"]["lost"]) - int(d["first"]["lost"])
+
+
+@pytest.mark.parametrize("host,how", LOSS_LINKS, ids=[h for h, _ in LOSS_LINKS])
+def test_packet_loss_costs_its_repairs_only_and_gives_the_same_result(hosts, lossy_reference,
+                                                                       host, how):
+    """10 % of the frames lost each way on the evaluator's link (as `nft ... numgen random mod
+    10 0 drop` or netem loss 10%), against the same link without loss. DDS repairs the losses:
+    the manager's re-send stays a guard that rarely fires, and the answer is the same."""
     h = hosts
-    _evaluator(h, "C", "evaluator_c")
+    _evaluator(h, host, f"evaluator_{host.lower()}")
+
+    def lose(p):
+        h.impair(host, loss=p) if host in h.control else h.drop(host, p)
+
     try:
-        h.impair("C", loss=0.10, delay_s=0.100)
-        ev = Run(h, "paper000-global", LOSSY_RUN).result()
-        _same(ev["result"], lossy_reference["result"])
-        _figure(case="across hosts, 10% loss, 100 ms delay", wall_s=ev["result"]["wall_time_s"],
+        clean = Run(h, "paper000-global", LOSSY_RUN).result()
+        before = h.dropped(host)
+        lose(0.10)
+        lossy = Run(h, "paper000-global", LOSSY_RUN).result()
+        dropped = h.dropped(host) - before
+        _same(clean["result"], lossy_reference["result"])
+        _same(lossy["result"], lossy_reference["result"])
+        _figure(case=f"across hosts, 10% loss ({how})", wall_s=lossy["result"]["wall_time_s"],
+                clean_wall_s=clean["result"]["wall_time_s"], resends=_resends(lossy),
+                clean_resends=_resends(clean), frames_dropped=dropped,
                 one_host_wall_s=lossy_reference["result"]["wall_time_s"])
+        assert dropped > 0, f"{how}: no frame was dropped"
+        assert _resends(clean) == 0
+        assert _resends(lossy) <= 2, lossy["dispatch"]
     finally:
-        h.impair("C")
+        lose(0.0)
         _stop_evaluators(h)
 
 

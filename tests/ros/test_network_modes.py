@@ -1,7 +1,9 @@
 """Issue 25: who may join. `orbit-opt up` is reachable from its own machine only by default
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for every node it starts); `--network multihost`
-lets other hosts in, by multicast discovery or by `--peers` (ROS_STATIC_PEERS). Two network
-namespaces stand for two hosts on one segment."""
+lets other hosts in, by multicast discovery or by `--peers` (ROS_STATIC_PEERS);
+`--network discovery-server`, through a Fast DDS Discovery Server. Network namespaces stand
+for hosts on one segment."""
+import json
 import os
 import subprocess
 import time
@@ -42,8 +44,10 @@ def hosts(tmp_path):
 
 
 def _child_env(pid: int) -> dict:
+    """The environment of `orbit-opt up`'s problem server."""
     out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
-    child = int(out.split()[0])
+    child = next(int(c) for c in out.split()
+                 if b"problem_server" in open(f"/proc/{c}/cmdline", "rb").read())
     with open(f"/proc/{child}/environ", "rb") as fh:
         items = [x.split(b"=", 1) for x in fh.read().split(b"\0") if b"=" in x]
     return {k.decode(): v.decode() for k, v in items}
@@ -89,3 +93,31 @@ def test_peers_need_the_multihost_mode(hosts):
     p = subprocess.run([CLI, "up", "--peers", "10.0.0.2"], capture_output=True, text=True,
                        env=rosutil.ros_env(), timeout=60)
     assert p.returncode == 2 and "--peers needs --network multihost" in p.stderr
+
+
+def test_discovery_server_mode_lets_in_the_hosts_that_use_its_server(hosts):
+    """`--network discovery-server` starts a Fast DDS Discovery Server with the graph. An
+    evaluator on host B that names it (ROS_DISCOVERY_SERVER) joins and computes a run; a host
+    left to multicast does not find the graph. The manager finds the evaluator from its
+    heartbeats: a Discovery Server client learns only endpoints it has matched."""
+    h = hosts
+    server = "10.77.0.1:11811"    # host A (netns.Hosts)
+    p = h.popen("A", [CLI, "up", "--evaluators", "0", "--no-record", "--network",
+                      "discovery-server"], log_path=str(h.tmp / "up_ds.log"))
+    time.sleep(6)
+    env = _child_env(p.pid)
+    assert env["ROS_DISCOVERY_SERVER"] == "127.0.0.1:11811"
+    unnamed = _problems(h, "B")
+    assert unnamed.returncode != 0 and "not available" in unnamed.stderr, unnamed.stdout
+    h.extra_env["ROS_DISCOVERY_SERVER"] = server
+    h.node("B", "evaluator", "-r", "__node:=evaluator_b", log_path=str(h.tmp / "ev_b.log"))
+    r = subprocess.run(["ip", "netns", "exec", h.ns["B"], CLI, "request", "paper000-global",
+                        "--json", "--service-timeout", "30",
+                        *sum((["--set", s] for s in ("method=ihm", "de.population=16",
+                                                     "de.max_generations=3", "de.seed=3",
+                                                     "refinement.candidates=1")), [])],
+                       env=h.env(), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    # no evaluator on host A: every generation was computed on B
+    assert out["generations"] == 3 and out["evaluations"] > 16 * 3, out

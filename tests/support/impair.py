@@ -1,10 +1,11 @@
 """A lossy, slow Ethernet link between two network namespaces, in user space.
 
-This kernel has no netem (`tc qdisc add ... netem` answers "Specified qdisc kind is unknown",
+Some kernels have no netem (`tc qdisc add ... netem` answers "Specified qdisc kind is unknown",
 and there are no tc classifiers or iptables), so the link is two TAP devices, one in each
 namespace, with this process copying frames between them: each frame is dropped with
 probability `loss` and delivered `delay_s` later, both read from a JSON control file
-({"loss": 0.1, "delay_s": 0.1}) whenever it changes. Closing the process removes both devices.
+({"loss": 0.1, "delay_s": 0.1}) whenever it changes. The frames dropped so far are written to
+CONTROL_FILE.stats ({"dropped": n, "passed": m}). Closing the process removes both devices.
 
 usage: impair.py NS_A TAP_A NS_B TAP_B CONTROL_FILE
 """
@@ -43,11 +44,15 @@ def main():
     rng = random.Random(13)
     loss, delay, mtime = 0.0, 0.0, None
     queue, seq, t_check = [], 0, 0.0
+    dropped = passed = 0
     print("ready", flush=True)
     while True:
         now = time.monotonic()
         if now >= t_check:
             t_check = now + 0.2
+            with open(control + ".stats.new", "w") as fh:
+                json.dump({"dropped": dropped, "passed": passed}, fh)
+            os.replace(control + ".stats.new", control + ".stats")
             try:
                 m = os.stat(control).st_mtime_ns
                 if m != mtime:
@@ -66,7 +71,9 @@ def main():
             except OSError:
                 continue
             if rng.random() < loss:
+                dropped += 1
                 continue
+            passed += 1
             seq += 1
             heapq.heappush(queue, (now + delay, seq, other[fd], frame))
         while queue and queue[0][0] <= now:

@@ -29,6 +29,18 @@ def main():
         per_run = seen.setdefault(msg.run_id, {})
         per_run[topic] = per_run.get(topic, 0) + 1
 
+    # the manager's dispatch counters (lost, redispatched, ...), from its /diagnostics
+    from diagnostic_msgs.msg import DiagnosticArray
+    dispatch = {}
+
+    def on_diag(arr):
+        for st in arr.status:
+            if st.name.endswith("de_manager"):
+                last = {kv.key: kv.value for kv in st.values}
+                dispatch.setdefault("first", last)
+                dispatch["last"] = last
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
     for topic, cls in (("/orbit_opt/convergence", M.Convergence), ("/orbit_opt/progress", M.Progress),
                        ("/orbit_opt/result", M.TransferResult), ("/orbit_opt/trajectory", M.Trajectory)):
         node.create_subscription(cls, topic, lambda m, t=topic: count(t, m), qos)
@@ -41,6 +53,9 @@ def main():
         rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
         return fut.result()
 
+    end = time.time() + 5.0     # the counters before the run (published at about 1 Hz)
+    while "first" not in dispatch and time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.1)
     resp = call(S.RequestTransfer, "/orbit_opt/request_transfer",
                 S.RequestTransfer.Request(problem_name=problem, overrides=overrides))
     if not resp.accepted:
@@ -66,7 +81,7 @@ def main():
     r = g.result
     say(result=dict(status=r.status, parameters=list(r.parameters), j_mod=r.j_mod, x7f=r.x7f,
                     tf_s=r.tf_s, evaluations=r.evaluations, wall_time_s=r.wall_time_s),
-        seen=seen.get(run_id, {}))
+        seen=seen.get(run_id, {}), dispatch=dispatch)
     node.destroy_node()
     rclpy.shutdown()
     return 0

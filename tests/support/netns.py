@@ -1,8 +1,10 @@
 """Several "hosts" on one machine: network namespaces on one Ethernet segment.
 
 hostA holds a bridge; every other host is joined to it by a veth pair, or, for the hosts in
-`impaired`, by a user-space link that can drop and delay frames (impair.py: this kernel has no
-netem), so DDS multicast discovery works between all of them with default settings. Traffic stays inside: addresses
+`impaired`, by a user-space link that can drop and delay frames (impair.py: works on any
+kernel with TUN; some kernels lack netem), so DDS multicast discovery works between all of
+them with default settings. A veth host can also lose frames in the kernel, by an nftables
+`numgen random` drop rule in its namespace (`drop()`, where `nft` is installed). Traffic stays inside: addresses
 only on the veth pairs and the bridge, no default route, nothing bridged to the machine's own
 interfaces. `Hosts.close()` kills every process started in them and deletes the namespaces,
 whatever happened; `available()` says why namespaces cannot be made here (for a skip).
@@ -32,6 +34,21 @@ def available() -> str | None:
         return f"`ip netns add` failed: {r.stderr.strip()} (needs root / CAP_NET_ADMIN)"
     _ip("netns", "del", name, check=False)
     return None
+
+
+def nft_reason() -> str | None:
+    """None when nftables drop rules work in a namespace here, else why not."""
+    import shutil
+    if shutil.which("nft") is None:
+        return "no `nft` command (Debian: apt-get install nftables)"
+    name = f"oo{os.getpid() % 100000}nft"
+    _ip("netns", "add", name, check=False)
+    try:
+        r = subprocess.run(["ip", "netns", "exec", name, "nft", "add", "table", "inet", "probe"],
+                           capture_output=True, text=True)
+        return None if r.returncode == 0 else f"nft failed: {r.stderr.strip()}"
+    finally:
+        _ip("netns", "del", name, check=False)
 
 
 class Hosts:
@@ -126,6 +143,39 @@ class Hosts:
     # ---- faults -------------------------------------------------------------------------
     def link(self, host: str, up: bool):
         _ip("-n", self.ns[host], "link", "set", self.links[host][0], "up" if up else "down")
+
+    def drop(self, host: str, loss: float = 0.0):
+        """Each frame in and out of a veth host's link dropped with probability loss, by the
+        kernel (nftables `numgen random`, counted); loss 0 removes the rule."""
+        ns, dev = self.ns[host], self.links[host][0]
+        subprocess.run(["ip", "netns", "exec", ns, "nft", "delete", "table", "inet", "oo_loss"],
+                       capture_output=True)
+        if loss <= 0:
+            return
+        pct = int(round(100 * loss))
+        rules = (f'table inet oo_loss {{\n'
+                 f'  chain in {{ type filter hook input priority 0; iifname "{dev}" '
+                 f'numgen random mod 100 < {pct} counter drop; }}\n'
+                 f'  chain out {{ type filter hook output priority 0; oifname "{dev}" '
+                 f'numgen random mod 100 < {pct} counter drop; }}\n}}\n')
+        subprocess.run(["ip", "netns", "exec", ns, "nft", "-f", "-"], input=rules, text=True,
+                       check=True, capture_output=True)
+
+    def dropped(self, host: str) -> int:
+        """Frames dropped so far on host's link: the relay's count, or the nftables counters."""
+        import json
+        if host in self.control:
+            try:
+                with open(self.control[host] + ".stats") as fh:
+                    return int(json.load(fh)["dropped"])
+            except (OSError, ValueError, KeyError):
+                return 0
+        r = subprocess.run(["ip", "netns", "exec", self.ns[host], "nft", "-j", "list", "table",
+                            "inet", "oo_loss"], capture_output=True, text=True)
+        if r.returncode:
+            return 0
+        return sum(e["counter"]["packets"] for item in json.loads(r.stdout)["nftables"]
+                   for e in item.get("rule", {}).get("expr", []) if "counter" in e)
 
     def impair(self, host: str, loss: float = 0.0, delay_s: float = 0.0):
         """Each frame on host's link dropped with probability loss and delivered delay_s late,

@@ -7,13 +7,23 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import (
+    DeclareLaunchArgument,
+    ExecuteProcess,
+    OpaqueFunction,
+    SetEnvironmentVariable,
+)
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
-
 PARAMS = LaunchConfiguration("params_file")
+NETWORK = LaunchConfiguration("network")
+SERVER = LaunchConfiguration("discovery_server")
+
+
+def _network_is(*modes):
+    return IfCondition(PythonExpression(["'", NETWORK, f"' in {modes!r}"]))
 
 
 def _evaluators(context):
@@ -34,19 +44,28 @@ def generate_launch_description():
             "network", default_value="local",
             description="local (default): the graph is reachable from this machine only "
                         "(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); multihost: evaluators on "
-                        "other hosts may join (docs/multihost.md)"),
+                        "other hosts may join (docs/multihost.md); discovery-server: they "
+                        "join through a Fast DDS Discovery Server (docs/scale.md)"),
+        DeclareLaunchArgument(
+            "discovery_server", default_value="",
+            description="discovery-server mode: the server, host:port (ROS_DISCOVERY_SERVER); "
+                        "empty (default): one is started here on port 11811"),
         DeclareLaunchArgument(
             "peers", default_value="",
             description="multihost without multicast: the other hosts, host;host "
                         "(ROS_STATIC_PEERS)"),
-        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST", condition=IfCondition(
-            PythonExpression(["'", LaunchConfiguration("network"), "' == 'local'"]))),
-        # multihost: the package's Fast DDS profile for lossy links (docs/multihost.md)
+        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST",
+                               condition=_network_is("local")),
+        # between hosts: the package's Fast DDS profile for lossy links (docs/multihost.md)
         SetEnvironmentVariable("FASTRTPS_DEFAULT_PROFILES_FILE", os.environ.get(
             "FASTRTPS_DEFAULT_PROFILES_FILE", os.path.join(
                 get_package_share_directory("orbit_opt_nodes"), "config",
-                "fastdds_lossy_links.xml")), condition=IfCondition(PythonExpression(
-                    ["'", LaunchConfiguration("network"), "' == 'multihost'"]))),
+                "fastdds_lossy_links.xml")), condition=_network_is("multihost", "discovery-server")),
+        SetEnvironmentVariable("ROS_DISCOVERY_SERVER", PythonExpression(
+            ["'", SERVER, "' or '127.0.0.1:11811'"]), condition=_network_is("discovery-server")),
+        ExecuteProcess(cmd=["fastdds", "discovery", "--server-id", "0", "--port", "11811"],
+                       output="screen", condition=IfCondition(PythonExpression(
+                           ["'", NETWORK, "' == 'discovery-server' and '", SERVER, "' == ''"]))),
         SetEnvironmentVariable("ROS_STATIC_PEERS", LaunchConfiguration("peers"),
                                condition=IfCondition(PythonExpression(
                                    ["'", LaunchConfiguration("peers"), "' != ''"]))),

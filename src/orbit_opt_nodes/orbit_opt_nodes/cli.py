@@ -18,7 +18,7 @@ import sys
 import time
 import uuid
 
-from . import export_cmd
+from . import export_cmd, network
 
 TIMEOUT_GRACE_S = 60.0   # --timeout: how long past the budget before the CLI cancels itself
 
@@ -35,44 +35,7 @@ def _node_cmd(exe: str, *ros_args: str) -> list:
 # ---- up -------------------------------------------------------------------------------------
 def default_params_file() -> str | None:
     """The installed config/orbit_opt.yaml (None when the package is not installed)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("orbit_opt_nodes"), "config",
-                            "orbit_opt.yaml")
-    except (ImportError, LookupError, ValueError):
-        return None
-    return path if os.path.exists(path) else None
-
-
-def network_env(env: dict, network: str, peers: str | None) -> dict:
-    """The graph's discovery. "local" (the default): reachable from this machine only
-    (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). "multihost": evaluators on other hosts may
-    join, by multicast on the subnet; with `peers` (host;host;...) multicast is off and the
-    graph talks to this machine and, by unicast, the hosts named (ROS_STATIC_PEERS). In
-    multihost mode the package's Fast DDS profile for lossy links is loaded too."""
-    env = dict(env)
-    if network == "local":
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        env.pop("ROS_STATIC_PEERS", None)
-    elif peers:
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        env["ROS_STATIC_PEERS"] = peers
-    else:
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
-    profile = lossy_links_profile()
-    if network == "multihost" and profile and "FASTRTPS_DEFAULT_PROFILES_FILE" not in env:
-        # quick repair of lost frames between hosts (docs/multihost.md#lossy-links)
-        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = profile
-    return env
-
-
-def lossy_links_profile() -> str | None:
-    """The installed Fast DDS profile for links between hosts (None when not installed)."""
-    params = default_params_file()
-    if params is None:
-        return None
-    path = os.path.join(os.path.dirname(params), "fastdds_lossy_links.xml")
-    return path if os.path.exists(path) else None
+    return network.share_file("orbit_opt.yaml")
 
 
 def cmd_up(args) -> int:
@@ -97,7 +60,20 @@ def cmd_up(args) -> int:
     if args.peers and args.network != "multihost":
         print("orbit-opt up: --peers needs --network multihost", file=sys.stderr)
         return 2
-    env = network_env(dict(os.environ), args.network, args.peers)
+    if args.discovery_server and args.network != "discovery-server":
+        print("orbit-opt up: --discovery-server needs --network discovery-server", file=sys.stderr)
+        return 2
+    env = network.network_env(dict(os.environ), args.network, args.peers, args.discovery_server)
+    if args.network == "discovery-server" and not args.discovery_server:
+        try:   # the server first, so the nodes find it when they start
+            cmd, server_env = network.discovery_server_command()
+        except FileNotFoundError as e:
+            print(f"orbit-opt up: {e}", file=sys.stderr)
+            return 2
+        specs.insert(0, ("discovery_server", cmd))
+        envs = {"discovery_server": server_env}
+    else:
+        envs = {}
     procs = []
     stopping = {"flag": False}
 
@@ -121,8 +97,13 @@ def cmd_up(args) -> int:
     for name, cmd in specs:
         out = open(os.path.join(log_dir, f"{name}.log"), "w") if log_dir else None
         procs.append((name, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                             preexec_fn=reset_child_signals, env=env)))
+                                             preexec_fn=reset_child_signals,
+                                             env=envs.get(name, env))))
+        if name == "discovery_server":
+            time.sleep(0.5)
     reach = ("this machine only" if args.network == "local" else
+             f"hosts that use the discovery server {env['ROS_DISCOVERY_SERVER']}"
+             if args.network == "discovery-server" else
              "other hosts too" + (f" (static peers {args.peers})" if args.peers else ""))
     print(f"orbit-opt up: started {', '.join(n for n, _ in specs)} "
           f"(pid {os.getpid()}), reachable from {reach}; Ctrl-C or SIGTERM stops all",
@@ -553,11 +534,16 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--log-dir", default=None, help="write each node's output to DIR/<node>.log")
     up.add_argument("--batch-timeout", type=float, default=60.0,
                     help="seconds before an unanswered batch is re-dispatched")
-    up.add_argument("--network", choices=("local", "multihost"), default="local",
+    up.add_argument("--network", choices=network.MODES, default="local",
                     help="local (default): the graph is reachable from this machine only; "
-                         "multihost: evaluators on other hosts may join (docs/multihost.md)")
+                         "multihost: evaluators on other hosts may join (docs/multihost.md); "
+                         "discovery-server: they join through a Fast DDS Discovery Server, "
+                         "for large graphs (docs/scale.md)")
     up.add_argument("--peers", default=None, metavar="HOST;HOST",
                     help="multihost without multicast: the other hosts (ROS_STATIC_PEERS)")
+    up.add_argument("--discovery-server", default=None, metavar="HOST:PORT",
+                    help="discovery-server mode: use this server (ROS_DISCOVERY_SERVER) "
+                         f"instead of starting one here on port {network.DISCOVERY_PORT}")
     up.add_argument("--params-file", default=None, metavar="FILE",
                     help="the graph's parameter file, one block per node (default: the "
                          "installed config/orbit_opt.yaml); the options above override it")

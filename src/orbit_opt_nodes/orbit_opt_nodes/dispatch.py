@@ -1,10 +1,11 @@
 """Spreads a DE batch over the reachable evaluators and gathers it back, surviving faults.
 
 Rows are cut into chunks; each chunk goes to one evaluator's own service. An evaluator is
-reachable while its service is listed and its heartbeats (EvaluatorStatus) arrive; the ROS
-node list is not used: after a link outage longer than the DDS lease, Fast DDS rediscovers the
-evaluator's endpoints and its heartbeats flow again, but old participants never see its node
-name again (measured). Faults:
+known by its heartbeats (EvaluatorStatus) and reachable while they arrive and our client of
+its service is matched; the ROS graph is not queried: after a link outage longer than the DDS
+lease, Fast DDS rediscovers the evaluator's endpoints and its heartbeats flow again, but old
+participants never see its node name again (measured), and a Discovery Server client learns
+only what it has matched. Faults:
 - it was dropped (audit.py): the request goes to another evaluator at once;
 - its heartbeats stopped (a link down, a frozen host): a copy goes to another reachable
   evaluator; the first answer wins, so a link that comes back with the answer loses nothing;
@@ -24,6 +25,7 @@ assignment. Answers are checked (audit.py): a wrong one cannot enter a run.
 """
 from __future__ import annotations
 
+import re
 import threading
 import time
 
@@ -33,6 +35,8 @@ from orbit_opt_msgs import msg as M
 from orbit_opt_msgs import srv as S
 
 from . import audit, common
+
+_NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 class Cancelled(Exception):
@@ -73,7 +77,10 @@ class Dispatcher:
         self._clients = {}
         self._lock = threading.Lock()
         self._request_id = 0
-        self.stats = dict(redispatched=0, lost=0, unreachable=0, audited_rows=0, audit_failures=0)
+        # batches, batch_s: DE batches and the manager's wall time in them (audits included);
+        # requests and compute_s: the evaluators' answers and their own compute time
+        self.stats = dict(redispatched=0, lost=0, unreachable=0, audited_rows=0, audit_failures=0,
+                          batches=0, batch_s=0.0, requests=0, compute_s=0.0)
         self.banned: dict[str, str] = {}    # evaluator name -> why
         # evaluators that timed out: skipped (while others are reachable) for `suspect_s`
         self.suspect_s = 10.0 * timeout_s
@@ -81,9 +88,6 @@ class Dispatcher:
         self._heard = {}        # evaluator name -> (receive time, holding set, started)
         self._break = {}        # evaluator name -> receive time of its first heartbeat after a break
         self._held_at = {}      # request key -> last time a heartbeat listed it
-        # graph queries are costly: refresh the evaluator list at most every `refresh_s`
-        self.refresh_s = 0.5
-        self._live = {}
         # futures and heartbeats wake the dispatch loop instead of a busy poll
         self._wake = threading.Event()
         node.create_subscription(M.EvaluatorStatus, common.STATUS_TOPIC, self._on_status,
@@ -91,6 +95,8 @@ class Dispatcher:
 
     # ---- who is reachable ---------------------------------------------------------------
     def _on_status(self, msg):
+        if not _NODE_NAME.fullmatch(msg.evaluator):   # not a node name: no service to call
+            return
         now = time.time()
         started = (msg.started.sec, msg.started.nanosec)
         with self._lock:
@@ -112,23 +118,18 @@ class Dispatcher:
     def _reachable(self, name: str) -> bool:
         return time.time() - self.heard(name)[0] < self.stale_s
 
-    def live_evaluators(self, suffix: str = common.EVALUATE_SERVICE, fresh: bool = False) -> list[str]:
-        """Services of evaluators heard within stale_s, not dropped, and matched both ways (a
-        request sent before our client matches the server is delivered to nobody, and on a
-        lossy link discovery takes seconds)."""
-        t, names = self._live.get(suffix, (-1e18, None))
-        if fresh or names is None or time.time() - t >= self.refresh_s:
-            names = self._query(suffix)
-            self._live[suffix] = (time.time(), names)
+    def live_evaluators(self, suffix: str = common.EVALUATE_SERVICE) -> list[str]:
+        """Services of the evaluators heard within stale_s and not dropped, whose service our
+        client has matched (a request sent before that is delivered to nobody). The list
+        comes from the heartbeats, not from a graph query: with a Discovery Server a node
+        learns only the endpoints it has matched, and a query over every service of a large
+        graph is slow."""
         srv = S.Refine if suffix == common.REFINE_SERVICE else S.EvaluateBatch
-        return [s for s in names if _name_of(s) not in self.banned and self._reachable(_name_of(s))
-                and self._client(s, srv).service_is_ready()]
-
-    def _query(self, suffix: str) -> list[str]:
-        """Evaluator services listed on the graph (a client of a dead evaluator's service keeps
-        its name listed: the heartbeats say which are alive)."""
-        return sorted(name for name, _types in self.node.get_service_names_and_types()
-                      if name.startswith(common.EVALUATOR_PREFIX) and name.endswith("/" + suffix))
+        with self._lock:
+            names = sorted(self._heard)
+        return [s for s in (common.evaluator_service(n, suffix) for n in names
+                            if n not in self.banned and self._reachable(n))
+                if self._client(s, srv).service_is_ready()]
 
     def _trusted(self, live: list[str]) -> list[str]:
         now = time.time()
@@ -159,18 +160,6 @@ class Dispatcher:
                 c = self.node.create_client(srv_type, service, callback_group=self.cbg)
                 self._clients[service] = c
             return c
-
-    def _renew(self, service: str) -> None:
-        """Drop our client of `service`; the next use creates a new one. A reliable writer
-        delivers in order, so requests sent after a lost one wait until it is repaired or
-        leaves the writer's 10-deep history; a resend on the same client waits with them
-        (measured over a 10 % loss link: 10 requests delivered at once, 100 s late). A new
-        client's writer has no such backlog. Requests still pending on the old client are
-        triaged like any other (an idle evaluator: sent again)."""
-        with self._lock:
-            old = self._clients.pop(service, None)
-        if old is not None:
-            self.node.destroy_client(old)
 
     def _next_id(self) -> int:
         with self._lock:
@@ -212,17 +201,14 @@ class Dispatcher:
             self.stats["lost"] += 1
             self.node.get_logger().warn(
                 f"{e.svc}: request {e.key} unanswered, and the evaluator idle, "
-                f"{t_heard - quiet_since:.0f} s after it was sent or last computed; sent again "
-                f"on a new client")
-            self._renew(e.svc)
+                f"{t_heard - quiet_since:.0f} s after it was sent or last computed; sent again")
             return "resend"
         if now - e.t_sent > timeout_s and e.key not in self._held_at:
             # reachable all along and never computing it: the request never arrived
             self.stats["lost"] += 1
             self.node.get_logger().warn(
                 f"{e.svc}: request {e.key} never reached the evaluator in {timeout_s:g} s; "
-                f"sent again on a new client")
-            self._renew(e.svc)
+                f"sent again")
             return "resend"
         if not e.overdue and now - e.t_sent > timeout_s:
             self._suspect[name] = now
@@ -302,6 +288,14 @@ class Dispatcher:
         """(n, k) outputs of the rows of a kind (registry.ROW_KINDS); j_mod: (n, 1).
         Every batch is audited before it is returned (see audit.py)."""
         rows = np.atleast_2d(np.asarray(rows, float))
+        t0 = time.time()
+        try:
+            return self._evaluate(problem_msg, rows, run_id, generation, kind, cancelled, on_wait)
+        finally:
+            self.stats["batches"] += 1
+            self.stats["batch_s"] += time.time() - t0
+
+    def _evaluate(self, problem_msg, rows, run_id, generation, kind, cancelled, on_wait):
         m = len(rows)
         values = None
         producers = np.full(m, "", dtype=object)
@@ -319,8 +313,10 @@ class Dispatcher:
             producers[redo] = ""
 
     def _gather(self, problem_msg, rows, kind, run_id, generation, cancelled, on_wait,
-                values=None, producers=None, redo=None, exclude=frozenset()) -> np.ndarray:
-        """Fill values for the rows in the mask redo (all rows when values is None)."""
+                values=None, producers=None, redo=None, avoid=None) -> np.ndarray:
+        """Fill values for the rows in the mask redo (all rows when values is None). With
+        avoid (an evaluator name per row), no row goes to the evaluator it names, and the rows
+        that no other reachable evaluator can take are evaluated here."""
         suffix = common.EVALUATE_SERVICE
         n_cols = rows.shape[1]
         m = len(rows)
@@ -337,19 +333,33 @@ class Dispatcher:
         def covered(idx):
             return any(np.array_equal(e.work, idx) and not e.overdue for e in inflight.values())
 
+        def accept(idx, out, who):
+            nonlocal values
+            if values is None:
+                values = np.full((m, out.shape[1]), np.nan)
+            values[idx] = out
+            producers[idx] = who
+            pending_rows[idx] = False
+
         while True:
-            live = [s for s in self._live_or_wait(suffix, inflight, cancelled, on_wait, state)
-                    if _name_of(s) not in exclude]
+            live = self._live_or_wait(suffix, inflight, cancelled, on_wait, state)
             todo = [idx for idx in todo if pending(idx)]
             if not todo and not inflight and pending_rows.any():
-                n_chunks = max(1, min(int(pending_rows.sum()), max(1, len(live)) * self.chunks_per_evaluator))
-                todo = [idx for idx in np.array_split(np.flatnonzero(pending_rows), n_chunks)
-                        if len(idx)]
+                todo = self._chunks(pending_rows, len(live), avoid)
             busy = {e.svc for e in inflight.values()}
             idle = [s for s in self._trusted(live) if s not in busy]
-            while todo and idle:
-                idx = todo.pop(0)
-                svc = idle.pop(0)
+            for idx in list(todo):
+                ban = avoid[idx[0]] if avoid is not None else None
+                if ban is not None and all(_name_of(s) == ban for s in live):
+                    # no other evaluator can check it: the manager does
+                    todo = [t for t in todo if t is not idx]
+                    accept(idx, self._local(kind, problem_msg, rows[idx]), "")
+                    continue
+                svc = next((s for s in idle if _name_of(s) != ban), None)
+                if svc is None:
+                    continue
+                todo = [t for t in todo if t is not idx]
+                idle.remove(svc)
                 rid = self._next_id()
                 req = S.EvaluateBatch.Request()
                 req.problem = problem_msg
@@ -359,6 +369,8 @@ class Dispatcher:
                     parameters=[float(v) for v in rows[idx].ravel()])
                 inflight[rid] = _Sent(self._call(self._client(svc), req), svc, idx,
                                       common.request_key(run_id, rid))
+                self.stats["requests"] += 1
+                self.node.get_logger().debug(f"batch {common.request_key(run_id, rid)} sent to {svc}")
             now = time.time()
             for q in list(inflight):
                 e = inflight[q]
@@ -370,12 +382,8 @@ class Dispatcher:
                             and _name_of(e.svc) not in self.banned:
                         self._suspect.pop(_name_of(e.svc), None)
                         if pending(idx):     # a late duplicate answer is ignored
-                            out = _outputs(kind, resp.results, len(idx))
-                            if values is None:
-                                values = np.full((m, out.shape[1]), np.nan)
-                            values[idx] = out
-                            producers[idx] = _name_of(e.svc)
-                            pending_rows[idx] = False
+                            self.stats["compute_s"] += resp.results.compute_s
+                            accept(idx, _outputs(kind, resp.results, len(idx)), _name_of(e.svc))
                     elif resp is not None and not resp.ok:
                         raise BatchRejected(resp.error)
                     elif pending(idx) and not covered(idx):
@@ -397,34 +405,34 @@ class Dispatcher:
                 return values if values is not None else np.zeros((0, 1))
             self._wait()
 
+    def _chunks(self, pending_rows, n_live, avoid) -> list[np.ndarray]:
+        """The pending rows cut into one chunk per reachable evaluator (times
+        chunks_per_evaluator); with avoid, one chunk per evaluator to avoid."""
+        idx = np.flatnonzero(pending_rows)
+        if avoid is not None:
+            return [idx[avoid[idx] == who] for who in sorted(set(avoid[idx].tolist()))]
+        n_chunks = max(1, min(len(idx), max(1, n_live) * self.chunks_per_evaluator))
+        return [c for c in np.array_split(idx, n_chunks) if len(c)]
+
     # ---- checking answers ---------------------------------------------------------------
     def _audit(self, problem_msg, rows, kind, values, producers, run_id, generation,
                cancelled, on_wait) -> set:
-        """Check the selected rows elsewhere; returns the evaluators dropped by this check."""
+        """Check the selected rows elsewhere, all in one round (each row on an evaluator other
+        than its producer, or here); returns the evaluators dropped by this check."""
         sel = audit.select(values[:, 0], producers, generation, max(self.audit_rows, 0))
+        if not len(sel):
+            return set()
+        checker = np.full(len(sel), "", dtype=object)
+        theirs = self._gather(problem_msg, rows[sel], kind, run_id, generation, cancelled,
+                              on_wait, None, checker, avoid=producers[sel])
+        self.stats["audited_rows"] += len(sel)
+        wrong = audit.disagree(values[sel], theirs)
         bad = set()
-        for who in sorted(set(producers[sel].tolist())):
-            idx = sel[producers[sel] == who]
-            others = [s for s in self.live_evaluators() if _name_of(s) != who]
-            if others:
-                by = np.full(len(idx), "", dtype=object)
-                theirs = self._gather(problem_msg, rows[idx], kind, run_id, generation,
-                                      cancelled, on_wait, None, by, exclude={who})
-                checker = by
-            else:
-                theirs, checker = self._local(kind, problem_msg, rows[idx]), None
-            self.stats["audited_rows"] += len(idx)
-            wrong = audit.disagree(values[idx], theirs)
-            if not wrong.any():
-                continue
+        if wrong.any():
             # settled by the manager's own evaluation
-            own = self._local(kind, problem_msg, rows[idx][wrong])
-            if audit.disagree(values[idx][wrong], own).any():
-                bad.add(who)
-            if checker is not None:
-                for c, row_ok in zip(checker[wrong], ~audit.disagree(theirs[wrong], own)):
-                    if not row_ok:
-                        bad.add(c)
+            own = self._local(kind, problem_msg, rows[sel][wrong])
+            bad.update(producers[sel][wrong][audit.disagree(values[sel][wrong], own)])
+            bad.update(c for c in checker[wrong][audit.disagree(theirs[wrong], own)] if c)
         for who in bad:
             self.stats["audit_failures"] += 1
             self.banned[who] = (f"answers of run {run_id} generation {generation} disagree with "

@@ -1,0 +1,119 @@
+"""Scale-out over hosts (issue 25): one DE request with 1 to 16 evaluators spread over three
+network-namespace hosts, the graph on a fourth.
+
+  sudo python bench/scale.py [--counts 1,2,4,8,15,16] [--generations 150] [--population 64]
+
+Per evaluator count: discovery time (evaluators started -> the manager counts them all
+reachable), the request's wall time, evaluations/s, and the manager's dispatch counters
+(batches, its wall time in them, requests, the evaluators' own compute time), from which the
+dispatch overhead per batch follows. Every run must give the same answer as the first (same
+parameters, bit for bit). Last line: JSON.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tests", "support"))
+
+import netns
+from paths import INSTALL, SUPPORT
+
+EVALUATOR_HOSTS = ("B", "C", "D")
+PROFILE = os.path.join(INSTALL, "orbit_opt_nodes", "share", "orbit_opt_nodes", "config",
+                       "fastdds_lossy_links.xml")
+# waits on hostA until the manager's /diagnostics counts N evaluators reachable
+PROBE = """
+import sys, time, rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+rclpy.init(); node = rclpy.create_node("scale_probe"); n = int(sys.argv[1]); seen = {}
+def on(arr):
+    for st in arr.status:
+        if st.name.endswith("de_manager"):
+            seen["n"] = int({kv.key: kv.value for kv in st.values}["evaluators_reachable"])
+node.create_subscription(DiagnosticArray, "/diagnostics", on, 10)
+end = time.time() + 300
+while seen.get("n", -1) < n and time.time() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print(seen.get("n", -1), flush=True)
+"""
+
+
+def run_count(n: int, overrides: list[str], profile: str | None) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        h = netns.Hosts(("A", *EVALUATOR_HOSTS), tmp=tmp,
+                        env={"FASTRTPS_DEFAULT_PROFILES_FILE": profile} if profile else None)
+        try:
+            for exe in ("problem_server", "de_manager", "refiner"):
+                h.node("A", exe, log_path=os.path.join(tmp, f"{exe}.log"))
+            time.sleep(3.0)     # the graph is up before the evaluators start
+            t0 = time.time()
+            for k in range(n):
+                host = EVALUATOR_HOSTS[k % len(EVALUATOR_HOSTS)]
+                h.node(host, "evaluator", "-r", f"__node:=evaluator_{host.lower()}_{k}",
+                       log_path=os.path.join(tmp, f"evaluator_{k}.log"))
+            probe = h.popen("A", [sys.executable, "-c", PROBE, str(n)], stdout=subprocess.PIPE)
+            reached = int(probe.communicate(timeout=320)[0].decode().strip() or -1)
+            discovery_s = time.time() - t0
+            if reached < n:
+                raise SystemExit(f"{n} evaluators: only {reached} reachable after 300 s")
+            client = h.popen("A", [sys.executable, os.path.join(SUPPORT, "multihost_client.py"),
+                                   "paper000-global", *overrides], stdout=subprocess.PIPE)
+            ev = json.loads(client.communicate(timeout=3600)[0].decode().strip().splitlines()[-1])
+        finally:
+            h.close()
+    r, d = ev["result"], ev["dispatch"]
+    delta = {k: float(d["last"][k]) - float(d["first"][k])
+             for k in ("batches", "batch_s", "requests", "compute_s", "lost", "audited_rows")}
+    b = max(delta["batches"], 1.0)
+    return dict(evaluators=n, discovery_s=round(discovery_s, 2), wall_s=round(r["wall_time_s"], 2),
+                evaluations=r["evaluations"],
+                evaluations_per_s=round(r["evaluations"] / r["wall_time_s"], 1),
+                batches=int(delta["batches"]), requests_per_batch=round(delta["requests"] / b, 2),
+                manager_s_per_batch=round(delta["batch_s"] / b, 4),
+                compute_s_per_batch=round(delta["compute_s"] / b, 4),
+                audited_rows=int(delta["audited_rows"]), resends=int(delta["lost"]),
+                parameters=r["parameters"], j_mod=r["j_mod"])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--counts", default="1,2,4,8,15,16")
+    ap.add_argument("--generations", type=int, default=150)
+    ap.add_argument("--population", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--fastdds-defaults", action="store_true",
+                    help="Fast DDS's defaults instead of the multihost mode's profile")
+    args = ap.parse_args()
+    reason = netns.available()
+    if reason:
+        raise SystemExit(f"bench/scale.py: {reason}")
+    overrides = ["method=ihm", f"de.population={args.population}",
+                 f"de.max_generations={args.generations}", f"de.seed={args.seed}",
+                 "refinement.candidates=2"]
+    rows = []
+    for n in (int(c) for c in args.counts.split(",")):
+        row = run_count(n, overrides, None if args.fastdds_defaults else PROFILE)
+        rows.append(row)
+        print(json.dumps({k: v for k, v in row.items() if k != "parameters"}), file=sys.stderr,
+              flush=True)
+    ref = rows[0]
+    for row in rows:
+        row["identical_to_first"] = (row["parameters"] == ref["parameters"]
+                                     and row["j_mod"] == ref["j_mod"]
+                                     and row["evaluations"] == ref["evaluations"])
+        row.pop("parameters")
+    one = next((r for r in rows if r["evaluators"] == 1), ref)
+    print(json.dumps({"request": ["paper000-global", *overrides], "runs": rows,
+                      "ratio_to_one": {r["evaluators"]: round(r["wall_s"] / one["wall_s"], 3)
+                                       for r in rows}}))
+
+
+if __name__ == "__main__":
+    main()
