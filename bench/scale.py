@@ -2,9 +2,11 @@
 network-namespace hosts, the graph on a fourth.
 
   sudo python bench/scale.py [--counts 1,2,4,8,15,16] [--generations 150] [--population 64]
+                             [--discovery-server]
 
 Per evaluator count: discovery time (evaluators started -> the manager counts them all
-reachable), the request's wall time, evaluations/s, and the manager's dispatch counters
+reachable) and the traffic through hostA's bridge meanwhile, the request's wall time, the
+manager's CPU time, evaluations/s, and the manager's dispatch counters
 (batches, its wall time in them, requests, the evaluators' own compute time), from which the
 dispatch overhead per batch follows. Every run must give the same answer as the first (same
 parameters, bit for bit). Last line: JSON.
@@ -25,7 +27,7 @@ sys.path.insert(0, os.path.join(ROOT, "tests", "support"))
 import netns
 from paths import INSTALL, SUPPORT
 
-EVALUATOR_HOSTS = ("B", "C", "D")
+EVALUATOR_HOSTS = tuple(os.environ.get("SCALE_HOSTS", "BCD"))   # round-robin
 PROFILE = os.path.join(INSTALL, "orbit_opt_nodes", "share", "orbit_opt_nodes", "config",
                        "fastdds_lossy_links.xml")
 # waits on hostA until the manager's /diagnostics counts N evaluators reachable
@@ -45,14 +47,39 @@ print(seen.get("n", -1), flush=True)
 """
 
 
-def run_count(n: int, overrides: list[str], profile: str | None) -> dict:
+def _bridge_bytes(h) -> tuple[int, int]:
+    """Bytes and packets through hostA's bridge so far (every frame between the hosts)."""
+    def read(name):
+        out = subprocess.run(["ip", "netns", "exec", h.ns["A"], "cat",
+                              f"/sys/class/net/br0/statistics/{name}"],
+                             capture_output=True, text=True, check=True).stdout
+        return int(out)
+    return read("rx_bytes") + read("tx_bytes"), read("rx_packets") + read("tx_packets")
+
+
+def _cpu_s(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_count(n: int, overrides: list[str], profile: str | None, server: bool) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        h = netns.Hosts(("A", *EVALUATOR_HOSTS), tmp=tmp,
-                        env={"FASTRTPS_DEFAULT_PROFILES_FILE": profile} if profile else None)
+        env = {"FASTRTPS_DEFAULT_PROFILES_FILE": profile} if profile else {}
+        if server:
+            env["ROS_DISCOVERY_SERVER"] = "10.77.0.1:11811"    # hostA (netns.Hosts)
+        h = netns.Hosts(("A", "B", "C", "D"), tmp=tmp, env=env)
         try:
-            for exe in ("problem_server", "de_manager", "refiner"):
-                h.node("A", exe, log_path=os.path.join(tmp, f"{exe}.log"))
+            if server:
+                from orbit_opt_nodes import network
+                cmd, server_env = network.discovery_server_command()
+                h.extra_env["LD_LIBRARY_PATH"] = server_env["LD_LIBRARY_PATH"]
+                h.popen("A", cmd, log_path=os.path.join(tmp, "discovery_server.log"))
+                time.sleep(0.5)
+            nodes = {exe: h.node("A", exe, log_path=os.path.join(tmp, f"{exe}.log"))
+                     for exe in ("problem_server", "de_manager", "refiner")}
             time.sleep(3.0)     # the graph is up before the evaluators start
+            bytes0, packets0 = _bridge_bytes(h)
             t0 = time.time()
             for k in range(n):
                 host = EVALUATOR_HOSTS[k % len(EVALUATOR_HOSTS)]
@@ -61,18 +88,23 @@ def run_count(n: int, overrides: list[str], profile: str | None) -> dict:
             probe = h.popen("A", [sys.executable, "-c", PROBE, str(n)], stdout=subprocess.PIPE)
             reached = int(probe.communicate(timeout=320)[0].decode().strip() or -1)
             discovery_s = time.time() - t0
+            bytes1, packets1 = _bridge_bytes(h)
             if reached < n:
                 raise SystemExit(f"{n} evaluators: only {reached} reachable after 300 s")
+            cpu0 = _cpu_s(nodes["de_manager"].pid)
             client = h.popen("A", [sys.executable, os.path.join(SUPPORT, "multihost_client.py"),
                                    "paper000-global", *overrides], stdout=subprocess.PIPE)
             ev = json.loads(client.communicate(timeout=3600)[0].decode().strip().splitlines()[-1])
+            manager_cpu_s = _cpu_s(nodes["de_manager"].pid) - cpu0
         finally:
             h.close()
     r, d = ev["result"], ev["dispatch"]
     delta = {k: float(d["last"][k]) - float(d["first"][k])
              for k in ("batches", "batch_s", "requests", "compute_s", "lost", "audited_rows")}
     b = max(delta["batches"], 1.0)
-    return dict(evaluators=n, discovery_s=round(discovery_s, 2), wall_s=round(r["wall_time_s"], 2),
+    return dict(evaluators=n, discovery_s=round(discovery_s, 2),
+                discovery_kb=round((bytes1 - bytes0) / 1e3, 1), discovery_packets=packets1 - packets0,
+                wall_s=round(r["wall_time_s"], 2), manager_cpu_s=round(manager_cpu_s, 2),
                 evaluations=r["evaluations"],
                 evaluations_per_s=round(r["evaluations"] / r["wall_time_s"], 1),
                 batches=int(delta["batches"]), requests_per_batch=round(delta["requests"] / b, 2),
@@ -88,6 +120,8 @@ def main():
     ap.add_argument("--generations", type=int, default=150)
     ap.add_argument("--population", type=int, default=64)
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--discovery-server", action="store_true",
+                    help="every node a client of a Fast DDS Discovery Server on hostA")
     ap.add_argument("--fastdds-defaults", action="store_true",
                     help="Fast DDS's defaults instead of the multihost mode's profile")
     args = ap.parse_args()
@@ -99,18 +133,19 @@ def main():
                  "refinement.candidates=2"]
     rows = []
     for n in (int(c) for c in args.counts.split(",")):
-        row = run_count(n, overrides, None if args.fastdds_defaults else PROFILE)
+        row = run_count(n, overrides, None if args.fastdds_defaults else PROFILE,
+                        args.discovery_server)
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "parameters"}), file=sys.stderr,
               flush=True)
-    ref = rows[0]
+    ref = dict(rows[0])
     for row in rows:
-        row["identical_to_first"] = (row["parameters"] == ref["parameters"]
+        row["identical_to_first"] = (row.pop("parameters") == ref["parameters"]
                                      and row["j_mod"] == ref["j_mod"]
                                      and row["evaluations"] == ref["evaluations"])
-        row.pop("parameters")
     one = next((r for r in rows if r["evaluators"] == 1), ref)
-    print(json.dumps({"request": ["paper000-global", *overrides], "runs": rows,
+    print(json.dumps({"request": ["paper000-global", *overrides],
+                      "discovery": "server" if args.discovery_server else "simple", "runs": rows,
                       "ratio_to_one": {r["evaluators"]: round(r["wall_s"] / one["wall_s"], 3)
                                        for r in rows}}))
 

@@ -3,6 +3,7 @@ live, idle evaluator that does not hold a request long after it was sent has los
 answer), and it is sent again well before the batch timeout; a busy one is waited for."""
 import time
 
+import numpy as np
 from builtin_interfaces.msg import Time
 
 from orbit_opt_msgs import msg as M
@@ -95,3 +96,37 @@ def test_a_request_computed_a_moment_ago_is_given_time_for_its_answer():
     assert d._triage(e, [SVC], 60.0, t0 + 35.0) == "keep"
     _beat(d, [], t0 + 39.5)
     assert d._triage(e, [SVC], 60.0, t0 + 39.5) == "resend"   # 10.5 s after it last held it
+
+
+def _heard(d, name, host, cpus):
+    d._on_status(M.EvaluatorStatus(evaluator=name, hostname=host, cpus=cpus, started=Time(sec=1)))
+    return common.evaluator_service(name)
+
+
+def test_requests_are_sized_by_the_cores_that_compute_them_and_by_their_work():
+    """Evaluators on one host share its CPUs; a batch is cut into no more chunks than can run
+    at once, and, once the rows' CPU cost is known, none with less than min_request_s of work.
+    (The values do not depend on the cut: each row's cost depends on that row only.)"""
+    d = _dispatcher()
+    one_host = [_heard(d, f"ev_{k}", "hostA", 2) for k in range(15)]
+    assert d.parallelism(one_host) == 2
+    d2 = _dispatcher()
+    spread = [_heard(d2, f"ev_{k}", f"host{k % 3}", 4) for k in range(15)]   # 5 per host
+    assert d2.parallelism(spread) == 12
+    assert d2.parallelism(spread + [_heard(d2, "old", "", 0)]) == 13    # says nothing: one
+    rows = np.ones(64, bool)
+    assert [len(c) for c in d2._chunks(rows, spread, None, "j_mod")] == [6] * 4 + [5] * 8
+    d2._learn_cost("j_mod", 64 * 0.7e-3, 64)        # 0.7 ms of CPU per row: 45 ms a batch
+    assert len(d2._chunks(rows, spread, None, "j_mod")) == 2       # 20 ms or more each
+    d2._learn_cost("other", 64 * 50e-3, 64)         # 50 ms per row: every core gets work
+    assert len(d2._chunks(rows, spread, None, "other")) == 12
+
+
+def test_audit_rows_go_out_in_two_requests_and_never_to_their_producer():
+    d = _dispatcher()
+    avoid = np.array(["ev_b", "ev_a", "ev_c", "ev_a", "ev_b"], dtype=object)
+    chunks = d._chunks(np.ones(5, bool), [], avoid, "j_mod")
+    assert len(chunks) == 2
+    others, own = chunks
+    assert sorted(np.concatenate(chunks)) == list(range(5))
+    assert set(avoid[own]) == {"ev_a"} and "ev_a" not in set(avoid[others])

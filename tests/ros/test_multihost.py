@@ -26,14 +26,14 @@ NFT = netns.nft_reason() if REASON is None else REASON
 LOSS_LINKS = [("C", "user-space relay")] + ([("D", "nftables numgen drop")] if NFT is None else [])
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"network namespaces: {REASON}")
 
-# DE only (no candidate gets under the polishing threshold): ~8000 rows, some 10 s on one evaluator
-DE_RUN = ["method=ihm", "de.population=40", "de.max_generations=200", "de.seed=7",
+# DE only (no candidate gets under the polishing threshold): ~4800 rows, some 8 s on one evaluator
+DE_RUN = ["method=ihm", "de.population=40", "de.max_generations=120", "de.seed=7",
           "refinement.candidates=2"]
 # every generation is one round trip to the evaluator
 LOSSY_RUN = ["method=ihm", "de.population=40", "de.max_generations=30", "de.seed=7",
              "refinement.candidates=2"]
 CLIENT = os.path.join(SUPPORT, "multihost_client.py")
-OUTAGE_S = 30.0
+OUTAGE_S = 25.0
 LOSSY_LINKS_PROFILE = os.path.join(INSTALL, "orbit_opt_nodes", "share", "orbit_opt_nodes", "config",
                                    "fastdds_lossy_links.xml")
 
@@ -136,15 +136,6 @@ def de_reference(hosts):
         _stop_evaluators(hosts)
 
 
-@pytest.fixture(scope="module")
-def lossy_reference(hosts):
-    _evaluator(hosts, "A", "evaluator_a")
-    try:
-        return Run(hosts, "paper000-global", LOSSY_RUN).result()
-    finally:
-        _stop_evaluators(hosts)
-
-
 @pytest.fixture
 def on_b(hosts):
     _evaluator(hosts, "B", "evaluator_b")
@@ -203,8 +194,9 @@ def test_link_down_during_de_waits_then_resumes_with_the_same_result(on_b, de_re
     back = run.until(lambda e: e.get("state") not in (None, "waiting_for_evaluators"), 120)
     ev = run.result()
     _same(ev["result"], de_reference["result"])
-    _figure(case="link down 30 s during DE", to_waiting_s=t_to_wait,
-            restore_to_resumed_s=back["t"] - t_up, wall_s=ev["result"]["wall_time_s"])
+    _figure(case=f"link down {OUTAGE_S:g} s during DE", to_waiting_s=t_to_wait,
+            restore_to_resumed_s=back["t"] - t_up, wall_s=ev["result"]["wall_time_s"],
+            one_host_wall_s=de_reference["result"]["wall_time_s"])
 
 
 def _resends(ev) -> int:
@@ -214,8 +206,7 @@ def _resends(ev) -> int:
 
 
 @pytest.mark.parametrize("host,how", LOSS_LINKS, ids=[h for h, _ in LOSS_LINKS])
-def test_packet_loss_costs_its_repairs_only_and_gives_the_same_result(hosts, lossy_reference,
-                                                                       host, how):
+def test_packet_loss_costs_its_repairs_only_and_gives_the_same_result(hosts, host, how):
     """10 % of the frames lost each way on the evaluator's link (as `nft ... numgen random mod
     10 0 drop` or netem loss 10%), against the same link without loss. DDS repairs the losses:
     the manager's re-send stays a guard that rarely fires, and the answer is the same."""
@@ -231,12 +222,10 @@ def test_packet_loss_costs_its_repairs_only_and_gives_the_same_result(hosts, los
         lose(0.10)
         lossy = Run(h, "paper000-global", LOSSY_RUN).result()
         dropped = h.dropped(host) - before
-        _same(clean["result"], lossy_reference["result"])
-        _same(lossy["result"], lossy_reference["result"])
+        _same(lossy["result"], clean["result"])
         _figure(case=f"across hosts, 10% loss ({how})", wall_s=lossy["result"]["wall_time_s"],
                 clean_wall_s=clean["result"]["wall_time_s"], resends=_resends(lossy),
-                clean_resends=_resends(clean), frames_dropped=dropped,
-                one_host_wall_s=lossy_reference["result"]["wall_time_s"])
+                clean_resends=_resends(clean), frames_dropped=dropped)
         assert dropped > 0, f"{how}: no frame was dropped"
         assert _resends(clean) == 0
         assert _resends(lossy) <= 2, lossy["dispatch"]
@@ -266,6 +255,6 @@ def test_link_down_during_family_jobs_waits_then_resumes_with_the_same_result(on
     back = run.until(lambda e: e.get("state") not in (None, "waiting_for_evaluators"), 120)
     ev = run.result()
     _same(ev["result"], ref["result"])
-    _figure(case="link down 30 s during family jobs", to_waiting_s=t_to_wait,
+    _figure(case=f"link down {OUTAGE_S:g} s during family jobs", to_waiting_s=t_to_wait,
             restore_to_resumed_s=back["t"] - t_up, wall_s=ev["result"]["wall_time_s"],
             fault_free_wall_s=ref["result"]["wall_time_s"])

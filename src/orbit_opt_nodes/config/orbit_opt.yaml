@@ -12,7 +12,8 @@ de_manager:
     request_lost_after_s: 1.0     # heard this long after a break and not holding it: sent again
     request_idle_lost_s: 10.0     # unanswered while its evaluator is idle this long: sent again
     audit_rows: 1                 # random rows checked per evaluator and batch (-1: no audit)
-    chunks_per_evaluator: 1
+    chunks_per_evaluator: 1       # chunks per evaluator that can compute at once (see below)
+    min_request_s: 0.02           # least CPU work [s] per request, once rows' cost is measured
     refine_timeout_s: 1800.0
     candidate_refine_timeout_s: 600.0
     catalogue_wait_s: 10.0        # an unknown problem name waits this long for the problem server

@@ -84,6 +84,7 @@ class DEManager(Node):
                                      lost_after_s=float(dp("request_lost_after_s", 1.0).value),
                                      idle_lost_s=float(dp("request_idle_lost_s", 10.0).value),
                                      audit_rows=int(dp("audit_rows", 1).value),
+                                     min_request_s=float(dp("min_request_s", 0.02).value),
                                      local_rows=self.local_rows)
         self._local_problems = {}
         self.catalogue = {p.name: p for p in catalogue.builtin_all()}

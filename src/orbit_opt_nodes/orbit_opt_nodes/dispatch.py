@@ -1,6 +1,8 @@
 """Spreads a DE batch over the reachable evaluators and gathers it back, surviving faults.
 
-Rows are cut into chunks; each chunk goes to one evaluator's own service. An evaluator is
+Rows are cut into chunks, no more than the evaluators can compute at once (per host, at most
+its CPUs) and none with less than `min_request_s` of CPU work once the rows' cost is measured;
+each chunk goes to one evaluator's own service. An evaluator is
 known by its heartbeats (EvaluatorStatus) and reachable while they arrive and our client of
 its service is matched; the ROS graph is not queried: after a link outage longer than the DDS
 lease, Fast DDS rediscovers the evaluator's endpoints and its heartbeats flow again, but old
@@ -64,7 +66,7 @@ class _Sent:
 class Dispatcher:
     def __init__(self, node, callback_group, timeout_s: float = 60.0, chunks_per_evaluator: int = 1,
                  stale_s: float = 3.0, lost_after_s: float = 1.0, audit_rows: int = 1,
-                 local_rows=None, idle_lost_s: float = 10.0):
+                 local_rows=None, idle_lost_s: float = 10.0, min_request_s: float = 0.02):
         self.node = node
         self.cbg = callback_group
         self.timeout_s = timeout_s
@@ -73,14 +75,19 @@ class Dispatcher:
         self.lost_after_s = lost_after_s    # heard this long after a break, not holding it: lost
         self.idle_lost_s = idle_lost_s      # idle this long after sending/holding it: lost
         self.audit_rows = audit_rows        # random rows checked per evaluator and batch (<0: off)
+        # a request carries at least this much CPU work [s], so that its fixed cost (both
+        # ends' executors, serialisation, the heartbeats it triggers) stays a small share
+        self.min_request_s = min_request_s
+        self._row_cpu: dict[str, float] = {}   # kind -> CPU seconds per row (running mean)
+        self._host = {}         # evaluator name -> (hostname, cpus)
         self.local_rows = local_rows        # (kind, problem_msg, rows) -> values, the manager's own
         self._clients = {}
         self._lock = threading.Lock()
         self._request_id = 0
         # batches, batch_s: DE batches and the manager's wall time in them (audits included);
-        # requests and compute_s: the evaluators' answers and their own compute time
+        # requests, compute_s, cpu_s: the evaluators' answers, their wall and CPU time
         self.stats = dict(redispatched=0, lost=0, unreachable=0, audited_rows=0, audit_failures=0,
-                          batches=0, batch_s=0.0, requests=0, compute_s=0.0)
+                          batches=0, batch_s=0.0, requests=0, compute_s=0.0, cpu_s=0.0)
         self.banned: dict[str, str] = {}    # evaluator name -> why
         # evaluators that timed out: skipped (while others are reachable) for `suspect_s`
         self.suspect_s = 10.0 * timeout_s
@@ -104,6 +111,7 @@ class Dispatcher:
             if prev is None or now - prev[0] > self.stale_s or prev[2] != started:
                 self._break[msg.evaluator] = now
             self._heard[msg.evaluator] = (now, set(msg.holding), started)
+            self._host[msg.evaluator] = (msg.hostname, int(msg.cpus))
             for k in msg.holding:
                 self._held_at.pop(k, None)   # re-inserted last: the oldest keys come first
                 self._held_at[k] = now
@@ -345,17 +353,19 @@ class Dispatcher:
             live = self._live_or_wait(suffix, inflight, cancelled, on_wait, state)
             todo = [idx for idx in todo if pending(idx)]
             if not todo and not inflight and pending_rows.any():
-                todo = self._chunks(pending_rows, len(live), avoid)
+                todo = self._chunks(pending_rows, self._trusted(live), avoid, kind)
             busy = {e.svc for e in inflight.values()}
             idle = [s for s in self._trusted(live) if s not in busy]
             for idx in list(todo):
-                ban = avoid[idx[0]] if avoid is not None else None
-                if ban is not None and all(_name_of(s) == ban for s in live):
-                    # no other evaluator can check it: the manager does
+                ban = set(avoid[idx].tolist()) if avoid is not None else set()
+                if ban and all(_name_of(s) in ban for s in live):
                     todo = [t for t in todo if t is not idx]
-                    accept(idx, self._local(kind, problem_msg, rows[idx]), "")
+                    if len(ban) > 1:      # split by producer: each part has others to go to
+                        todo += [idx[avoid[idx] == who] for who in sorted(ban)]
+                    else:                 # no other evaluator can check it: the manager does
+                        accept(idx, self._local(kind, problem_msg, rows[idx]), "")
                     continue
-                svc = next((s for s in idle if _name_of(s) != ban), None)
+                svc = next((s for s in idle if _name_of(s) not in ban), None)
                 if svc is None:
                     continue
                 todo = [t for t in todo if t is not idx]
@@ -383,6 +393,8 @@ class Dispatcher:
                         self._suspect.pop(_name_of(e.svc), None)
                         if pending(idx):     # a late duplicate answer is ignored
                             self.stats["compute_s"] += resp.results.compute_s
+                            self.stats["cpu_s"] += resp.results.cpu_s
+                            self._learn_cost(kind, resp.results.cpu_s, len(idx))
                             accept(idx, _outputs(kind, resp.results, len(idx)), _name_of(e.svc))
                     elif resp is not None and not resp.ok:
                         raise BatchRejected(resp.error)
@@ -405,14 +417,38 @@ class Dispatcher:
                 return values if values is not None else np.zeros((0, 1))
             self._wait()
 
-    def _chunks(self, pending_rows, n_live, avoid) -> list[np.ndarray]:
-        """The pending rows cut into one chunk per reachable evaluator (times
-        chunks_per_evaluator); with avoid, one chunk per evaluator to avoid."""
+    def parallelism(self, live: list[str]) -> int:
+        """How many of the live evaluators can compute at once: per host, at most its CPUs
+        (evaluators on one host share them; an evaluator that does not say counts as one)."""
+        per_host: dict[str, list[int]] = {}
+        for svc in live:
+            host, cpus = self._host.get(_name_of(svc), ("", 0))
+            per_host.setdefault(host or _name_of(svc), []).append(cpus)
+        return sum(min(len(c), max(c) or len(c)) for c in per_host.values())
+
+    def _chunks(self, pending_rows, live, avoid, kind) -> list[np.ndarray]:
+        """The pending rows cut into chunks: one per evaluator that can compute at once (times
+        chunks_per_evaluator), but none with less than min_request_s of work once the rows'
+        cost is known. With avoid, at most two chunks: the rows of all producers but one go
+        to that one, its own rows to any other."""
         idx = np.flatnonzero(pending_rows)
         if avoid is not None:
-            return [idx[avoid[idx] == who] for who in sorted(set(avoid[idx].tolist()))]
-        n_chunks = max(1, min(len(idx), max(1, n_live) * self.chunks_per_evaluator))
-        return [c for c in np.array_split(idx, n_chunks) if len(c)]
+            names = sorted(set(avoid[idx].tolist()))
+            if len(names) == 1:
+                return [idx]
+            own = avoid[idx] == names[0]
+            return [idx[~own], idx[own]]
+        cap = max(1, min(len(live), self.parallelism(live)) * self.chunks_per_evaluator)
+        t_row = self._row_cpu.get(kind)
+        if t_row is not None and self.min_request_s > 0:
+            cap = min(cap, max(1, int(len(idx) * t_row / self.min_request_s)))
+        return [c for c in np.array_split(idx, min(len(idx), cap)) if len(c)]
+
+    def _learn_cost(self, kind, cpu_s: float, rows: int) -> None:
+        if rows and cpu_s > 0:
+            t = cpu_s / rows
+            old = self._row_cpu.get(kind)
+            self._row_cpu[kind] = t if old is None else 0.8 * old + 0.2 * t
 
     # ---- checking answers ---------------------------------------------------------------
     def _audit(self, problem_msg, rows, kind, values, producers, run_id, generation,

@@ -9,6 +9,7 @@ can tell a lost request from a slow one; /diagnostics carries the same for opera
 from __future__ import annotations
 
 import collections
+import os
 import socket
 import sys
 import threading
@@ -53,6 +54,7 @@ class Evaluator(Node):
         self.recent = collections.deque()   # (t, rows) for rows_per_s
         self.lock = threading.Lock()
         self.hostname = socket.gethostname()
+        self.cpus = len(os.sched_getaffinity(0))
         self.started = convert.stamp_now(self)
         self.pub_status = self.create_publisher(M.EvaluatorStatus, common.STATUS_TOPIC,
                                                 common.HEARTBEAT)
@@ -68,6 +70,11 @@ class Evaluator(Node):
 
     # ---- heartbeat ----------------------------------------------------------------------
     def _hold(self, key, on: bool, rows: int = 0, job: bool = False, rejected: bool = False):
+        """Note a request taken or finished. A job (long, rare) is announced at once; a batch
+        only in the next periodic heartbeat: two extra messages per batch would wake the
+        manager's executor twice more per request (measured: most of its CPU with small
+        batches), and the manager's triage needs a request listed only if it runs for longer
+        than a heartbeat period."""
         with self.lock:
             if on:
                 self.holding.add(key)
@@ -77,7 +84,8 @@ class Evaluator(Node):
                 self.counts["rows"] += rows
                 if rows:
                     self.recent.append((time.time(), rows))
-        self.publish_status()
+        if job:
+            self.publish_status()
 
     def publish_status(self):
         now = time.time()
@@ -86,7 +94,7 @@ class Evaluator(Node):
                 self.recent.popleft()
             rate = sum(n for _, n in self.recent) / 10.0
             msg = M.EvaluatorStatus(
-                stamp=convert.stamp_now(self), evaluator=self.get_name(), hostname=self.hostname,
+                stamp=convert.stamp_now(self), evaluator=self.get_name(), hostname=self.hostname, cpus=self.cpus,
                 started=self.started,
                 holding=sorted(self.holding), batches_done=self.counts["batches"],
                 rows_done=self.counts["rows"], jobs_done=self.counts["jobs"],
@@ -127,7 +135,7 @@ class Evaluator(Node):
 
     def on_refine(self, req, resp):
         key = common.request_key(req.run_id, req.request_id)
-        self._hold(key, True)
+        self._hold(key, True, job=True)
         try:
             return self._refine(req, resp)
         finally:
@@ -136,7 +144,7 @@ class Evaluator(Node):
     @common.guarded("evaluation failed")
     def _batch(self, req, resp):
         b = req.batch
-        t0 = time.time()
+        t0, cpu0 = time.time(), time.thread_time()
         kind = b.kind or "j_mod"
         n = int(b.n_params)
         p = convert.problem_from_msg(req.problem)
@@ -155,7 +163,8 @@ class Evaluator(Node):
         r = resp.results = M.EvaluationResults(
             run_id=b.run_id, generation=b.generation, batch_id=b.batch_id,
             evaluator=self.get_name(), indices=list(b.indices),
-            status=[int(s) for s in out.status], compute_s=time.time() - t0)
+            status=[int(s) for s in out.status], compute_s=time.time() - t0,
+            cpu_s=time.thread_time() - cpu0)
         if kind == "j_mod":
             r.j_mod = convert.as_float_list(out.values[:, 0])
             r.n_residuals = out.residuals.shape[1]
