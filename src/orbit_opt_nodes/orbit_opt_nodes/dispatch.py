@@ -80,6 +80,7 @@ class Dispatcher:
         self.min_request_s = min_request_s
         self._row_cpu: dict[str, float] = {}   # kind -> CPU seconds per row (running mean)
         self._host = {}         # evaluator name -> (hostname, cpus)
+        self._used = {}         # service -> when it was last sent a request
         self.local_rows = local_rows        # (kind, problem_msg, rows) -> values, the manager's own
         self._clients = {}
         self._lock = threading.Lock()
@@ -140,9 +141,12 @@ class Dispatcher:
                 if self._client(s, srv).service_is_ready()]
 
     def _trusted(self, live: list[str]) -> list[str]:
+        """The live services not suspected of being slow, least recently used first: when a
+        batch needs fewer chunks than there are evaluators, each takes its turn (and each
+        one's answers get audited)."""
         now = time.time()
         ok = [s for s in live if now - self._suspect.get(_name_of(s), -1e18) > self.suspect_s]
-        return ok or live
+        return sorted(ok or live, key=lambda s: (self._used.get(s, -1e18), s))
 
     def _live_or_wait(self, suffix, inflight, cancelled, on_wait, state):
         """Cancel check, then the reachable services; on_wait reports entering and leaving
@@ -370,6 +374,7 @@ class Dispatcher:
                     continue
                 todo = [t for t in todo if t is not idx]
                 idle.remove(svc)
+                self._used[svc] = time.time()
                 rid = self._next_id()
                 req = S.EvaluateBatch.Request()
                 req.problem = problem_msg
