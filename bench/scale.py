@@ -100,7 +100,8 @@ def run_count(n: int, overrides: list[str], profile: str | None, server: bool) -
             h.close()
     r, d = ev["result"], ev["dispatch"]
     delta = {k: float(d["last"][k]) - float(d["first"][k])
-             for k in ("batches", "batch_s", "requests", "compute_s", "lost", "audited_rows")}
+             for k in ("batches", "batch_s", "requests", "compute_s", "cpu_s", "lost",
+                       "audited_rows")}
     b = max(delta["batches"], 1.0)
     return dict(evaluators=n, discovery_s=round(discovery_s, 2),
                 discovery_kb=round((bytes1 - bytes0) / 1e3, 1), discovery_packets=packets1 - packets0,
@@ -110,6 +111,7 @@ def run_count(n: int, overrides: list[str], profile: str | None, server: bool) -
                 batches=int(delta["batches"]), requests_per_batch=round(delta["requests"] / b, 2),
                 manager_s_per_batch=round(delta["batch_s"] / b, 4),
                 compute_s_per_batch=round(delta["compute_s"] / b, 4),
+                cpu_s_per_batch=round(delta["cpu_s"] / b, 4),
                 audited_rows=int(delta["audited_rows"]), resends=int(delta["lost"]),
                 parameters=r["parameters"], j_mod=r["j_mod"])
 

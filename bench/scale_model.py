@@ -23,14 +23,15 @@ M_SEND_S = 1.5e-3           # manager CPU to build and send one request [s]
 M_RECV_S = 1.5e-3           # manager CPU to take one answer [s]
 LATENCY_S = 0.3e-3          # one way, a LAN [s]
 EVALUATOR_FIXED_S = 2e-3    # evaluator CPU per request besides the rows [s]
+M_BATCH_S = 5e-3            # manager CPU per batch for the DE step itself [s]
 
 
 def batch_time(population: int, t_row: float, evaluators: int, m_send=M_SEND_S, m_recv=M_RECV_S,
-               latency=LATENCY_S, fixed=EVALUATOR_FIXED_S) -> tuple[float, int, float]:
+               latency=LATENCY_S, fixed=EVALUATOR_FIXED_S, base=M_BATCH_S) -> tuple[float, int, float]:
     """(wall time of one batch with its audit [s], chunks, manager busy time [s])."""
     k = max(1, min(evaluators, population, int(population * t_row / MIN_REQUEST_S) or 1))
     sizes = [population // k + (1 if i < population % k else 0) for i in range(k)]
-    t, busy = 0.0, 0.0
+    t, busy = base, base         # the DE's own step in the manager
     answers = []                 # (arrival time, ...)
     for rows in sizes:           # sends, one after another
         t += m_send
@@ -39,11 +40,14 @@ def batch_time(population: int, t_row: float, evaluators: int, m_send=M_SEND_S, 
     while answers:               # answers taken one at a time, in arrival order
         t = max(t, heapq.heappop(answers)) + m_recv
         busy += m_recv
-    # audit: the batch's best row and one row per producer, in two requests (or here)
+    # audit: the batch's best row and one row per producer, in groups checked side by side
+    # (dispatch.py: two groups for cheap rows, up to one per producer), or here
     audit_rows = 1 + k
     if evaluators > 1:
-        t += 2 * (m_send + m_recv) + 2 * latency + fixed + (audit_rows - 1) * t_row
-        busy += 2 * (m_send + m_recv)
+        groups = max(min(2, k), min(k, int(audit_rows * t_row / MIN_REQUEST_S)))
+        largest = -(-audit_rows // groups)
+        t += groups * (m_send + m_recv) + 2 * latency + fixed + largest * t_row
+        busy += groups * (m_send + m_recv)
     else:
         t += audit_rows * t_row
         busy += audit_rows * t_row
@@ -51,14 +55,19 @@ def batch_time(population: int, t_row: float, evaluators: int, m_send=M_SEND_S, 
 
 
 def calibrate(scale: dict) -> dict:
-    """Per-request manager and evaluator costs from bench/scale.py's one-evaluator run: the
-    manager's CPU per request, split evenly between send and answer, and the evaluator's time
-    per request beyond its rows' CPU."""
-    one = next(r for r in scale["runs"] if r["evaluators"] == 1)
-    per_batch = one["manager_s_per_batch"]
-    cpu_per_request = one["manager_cpu_s"] / max(1, one["batches"] * one["requests_per_batch"])
-    return dict(m_send=cpu_per_request / 2, m_recv=cpu_per_request / 2,
-                fixed=max(0.0, per_batch - one["compute_s_per_batch"] - cpu_per_request))
+    """Costs from bench/scale.py's runs: the manager's CPU per request from the difference
+    between its one-evaluator run (1 request a batch, audits done here) and its largest run
+    (4 requests a batch), split evenly between send and answer; what is left of the
+    one-evaluator run's manager CPU per batch is the DE step; the evaluator's fixed cost is its
+    wall time per request beyond its CPU time."""
+    runs = sorted(scale["runs"], key=lambda r: r["evaluators"])
+    one, big = runs[0], runs[-1]
+    requests = lambda r: r["batches"] * r["requests_per_batch"]   # noqa: E731
+    m = (big["manager_cpu_s"] - one["manager_cpu_s"]) / max(1.0, requests(big) - requests(one))
+    base = max(0.0, one["manager_cpu_s"] / one["batches"] - m)
+    fixed = max(0.0, one["compute_s_per_batch"] - one.get("cpu_s_per_batch",
+                                                          one["compute_s_per_batch"]))
+    return dict(m_send=m / 2, m_recv=m / 2, base=base, fixed=fixed)
 
 
 def main():
@@ -83,7 +92,7 @@ def main():
     for c in cases:
         print(json.dumps(c))
     print(json.dumps({"costs": costs or dict(m_send=M_SEND_S, m_recv=M_RECV_S,
-                                             fixed=EVALUATOR_FIXED_S),
+                                             fixed=EVALUATOR_FIXED_S, base=M_BATCH_S),
                       "latency_s": LATENCY_S, "min_request_s": MIN_REQUEST_S, "cases": cases}))
 
 

@@ -122,11 +122,14 @@ def test_requests_are_sized_by_the_cores_that_compute_them_and_by_their_work():
     assert len(d2._chunks(rows, spread, None, "other")) == 12
 
 
-def test_audit_rows_go_out_in_two_requests_and_never_to_their_producer():
+def test_audit_rows_go_out_in_few_requests_and_never_to_their_producer():
+    """Cheap rows: two requests (each producer's rows in one group, checked outside it);
+    costly rows: one request per producer, so that the checks run side by side."""
     d = _dispatcher()
-    avoid = np.array(["ev_b", "ev_a", "ev_c", "ev_a", "ev_b"], dtype=object)
-    chunks = d._chunks(np.ones(5, bool), [], avoid, "j_mod")
-    assert len(chunks) == 2
-    others, own = chunks
-    assert sorted(np.concatenate(chunks)) == list(range(5))
-    assert set(avoid[own]) == {"ev_a"} and "ev_a" not in set(avoid[others])
+    avoid = np.array(["ev_b", "ev_a", "ev_c", "ev_a", "ev_b", "ev_d"], dtype=object)
+    d._learn_cost("j_mod", 1e-4, 1)
+    chunks = d._chunks(np.ones(6, bool), [], avoid, "j_mod")
+    assert len(chunks) == 2 and sorted(np.concatenate(chunks)) == list(range(6))
+    assert not set(avoid[chunks[0]]) & set(avoid[chunks[1]])    # a group never checks itself
+    d._learn_cost("slow", 1.0, 1)
+    assert len(d._chunks(np.ones(6, bool), [], avoid, "slow")) == 4

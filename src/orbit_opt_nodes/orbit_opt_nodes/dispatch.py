@@ -434,17 +434,20 @@ class Dispatcher:
     def _chunks(self, pending_rows, live, avoid, kind) -> list[np.ndarray]:
         """The pending rows cut into chunks: one per evaluator that can compute at once (times
         chunks_per_evaluator), but none with less than min_request_s of work once the rows'
-        cost is known. With avoid, at most two chunks: the rows of all producers but one go
-        to that one, its own rows to any other."""
+        cost is known. With avoid (audits), the producers in groups, the rows of each group a
+        chunk for an evaluator outside it: two chunks for cheap rows, more for costly ones."""
         idx = np.flatnonzero(pending_rows)
-        if avoid is not None:
-            names = sorted(set(avoid[idx].tolist()))
-            if len(names) == 1:
-                return [idx]
-            own = avoid[idx] == names[0]
-            return [idx[~own], idx[own]]
-        cap = max(1, min(len(live), self.parallelism(live)) * self.chunks_per_evaluator)
         t_row = self._row_cpu.get(kind)
+        if avoid is not None:
+            # producers in groups, each group's rows a chunk that goes to an evaluator outside
+            # it: two groups when the rows are cheap, up to one per producer when they are not
+            names = sorted(set(avoid[idx].tolist()))
+            want = len(names) if t_row is None else int(len(idx) * t_row / self.min_request_s)
+            groups = max(min(2, len(names)), min(len(names), want))
+            part = {w: k % groups for k, w in enumerate(names)}
+            of = np.array([part[w] for w in avoid[idx]])
+            return [idx[of == g] for g in range(groups)]
+        cap = max(1, min(len(live), self.parallelism(live)) * self.chunks_per_evaluator)
         if t_row is not None and self.min_request_s > 0:
             cap = min(cap, max(1, int(len(idx) * t_row / self.min_request_s)))
         return [c for c in np.array_split(idx, min(len(idx), cap)) if len(c)]
