@@ -1,6 +1,7 @@
-"""Multi-host figures (issue 13): the scenarios of tests/ros/test_multihost.py in network
-namespaces, with their measured times, and the lossy link with and without the Fast DDS
-profile src/orbit_opt_nodes/config/fastdds_lossy_links.xml.
+"""Multi-host figures (issues 13 and 25): the scenarios of tests/ros/test_multihost.py in
+network namespaces, with their measured times (every node on the multihost mode's Fast DDS
+profile, src/orbit_opt_nodes/config/fastdds_lossy_links.xml), then the loss cases again with
+Fast DDS's defaults.
 
   sudo python bench/multihost.py        (root: it makes network namespaces)
 
@@ -36,9 +37,8 @@ def run(extra_env: dict, select: str | None = None) -> list[dict]:
 
 def main():
     figures = run({})
-    profile = os.path.join(ROOT, "src", "orbit_opt_nodes", "config", "fastdds_lossy_links.xml")
-    for f in run({"MULTIHOST_FASTDDS_PROFILE": profile}, select="loss"):
-        f["case"] += ", with src/orbit_opt_nodes/config/fastdds_lossy_links.xml"
+    for f in run({"MULTIHOST_FASTDDS_PROFILE": ""}, select="loss"):
+        f["case"] += ", Fast DDS defaults"
         figures.append(f)
     for f in figures:
         print(json.dumps(f), file=sys.stderr)
