@@ -27,7 +27,8 @@ LOSS_LINKS = [("C", "user-space relay")] + ([("D", "nftables numgen drop")] if N
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"network namespaces: {REASON}")
 
 # DE only (no candidate gets under the polishing threshold): ~4800 rows, some 8 s on one evaluator
-DE_RUN = ["method=ihm", "de.population=40", "de.max_generations=120", "de.seed=7",
+DE_GENERATIONS = 120
+DE_RUN = ["method=ihm", "de.population=40", f"de.max_generations={DE_GENERATIONS}", "de.seed=7",
           "refinement.candidates=2"]
 # every generation is one round trip to the evaluator
 LOSSY_RUN = ["method=ihm", "de.population=40", "de.max_generations=30", "de.seed=7",
@@ -162,7 +163,7 @@ def test_across_hosts_the_result_is_identical_and_the_log_complete(on_b, de_refe
         if topic != "/orbit_opt/problems":
             counts[topic] = counts.get(topic, 0) + 1
     seen_here = {t: counts.get(t, 0) for t in ev["seen"]}
-    assert seen_here == ev["seen"] and counts["/orbit_opt/convergence"] == 201
+    assert seen_here == ev["seen"] and counts["/orbit_opt/convergence"] == DE_GENERATIONS + 1
     assert counts["/orbit_opt/result"] == 1 and counts["/orbit_opt/trajectory_markers"] == 1
 
 
