@@ -184,11 +184,14 @@ def test_csv_columns_mass_throttle_and_thrust(case):
 def test_interplanetary_epochs_are_the_records_mjd2000_tdb():
     rec = _record("paper001-earth-venus")
     traj = export.samples(rec)
-    # every node epoch is a segment boundary, at its MJD2000 TDB to 2 ns (float rounding)
+    # every node epoch is a segment boundary, at its MJD2000 TDB to the resolution of float64
+    # seconds since departure (15 ns after three years), plus 2 ns of rounding
     starts = {traj.epochs_ns(a)[0] for a in traj.arcs}
+    t_dep = rec["legs"][0]["t0_mjd2000"]
     for nd in rec["nodes"][:-1]:
         want = frames.ns_from_mjd2000(nd["t_mjd2000"])
-        assert min(abs(want - s) for s in starts) <= 2
+        resolution_ns = 2e9 * np.spacing((nd["t_mjd2000"] - t_dep) * 86400.0)
+        assert min(abs(want - s) for s in starts) <= 2 + resolution_ns
     iso = frames.iso_from_ns(frames.ns_from_mjd2000(rec["legs"][0]["t0_mjd2000"]))
     t = Time(iso, format="isot", scale="tdb")
     assert (t - Time(MJD2000_JD, format="jd", scale="tdb")).to_value("day") == pytest.approx(

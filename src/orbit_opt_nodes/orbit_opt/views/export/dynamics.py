@@ -161,7 +161,9 @@ def _two_body_leg(rec, k, t_dep, frame, scaling, prop):
     if not pr.ok:
         raise ExportError(f"legs[{k}]: does not propagate ({pr.status.name})")
     offset_s = (leg["t0_mjd2000"] - t_dep) * DAY_S
-    edges = [offset_s + t * scaling.tu_s for t in [0.0, *pr.switch_times, tf]]
+    # the last edge the way the next leg's offset is computed, so that the two touch exactly
+    edges = [offset_s + t * scaling.tu_s for t in [0.0, *pr.switch_times]] + [
+        (leg["t1_mjd2000"] - t_dep) * DAY_S]
     u = [pr.initial_throttle if j % 2 == 0 else 1.0 - pr.initial_throttle
          for j in range(len(edges) - 1)]
     thrust_n = rec["spacecraft"]["thrust_n"]
