@@ -442,11 +442,21 @@ def _key(name) -> str:
     return name.lower() if isinstance(name, str) else ""
 
 
+# The catalogued small bodies: small_bodies.py hands its lookup over when it is imported
+# (orbit_opt.ephemeris imports it), so that this module does not import it back.
+_CATALOGUE = {"known": lambda name: False, "definition": lambda name: None}
+
+
+def use_catalogue(known, definition) -> None:
+    """Take the catalogue's lookup: known(name) -> bool, definition(name) -> BodyDefinition
+    or None (listed without elements)."""
+    _CATALOGUE.update(known=known, definition=definition)
+
+
 def _catalogued(name):
     """(True, definition or None) for a catalogued small body, (False, None) otherwise."""
-    from orbit_opt.ephemeris import small_bodies  # small_bodies builds its definitions here
-    if isinstance(name, str) and small_bodies.known(name):
-        return True, small_bodies.definition(name)
+    if isinstance(name, str) and _CATALOGUE["known"](name):
+        return True, _CATALOGUE["definition"](name)
     return False, None
 
 
@@ -621,9 +631,11 @@ def body_state(name: str, t_mjd2000: float):
     found = registered(name)
     if found is not None:
         return state_of(found, t_mjd2000, name)
-    if _catalogued(name)[0]:
-        from orbit_opt.ephemeris import small_bodies
-        return small_bodies.state(name, t_mjd2000)
+    catalogued, d = _catalogued(name)
+    if catalogued:
+        if d is None:
+            raise ValueError(f"small body {name!r} has no elements in small_bodies.json")
+        return state_of(d, t_mjd2000, name)
     raise KeyError(f"body {name!r} is neither a DE421 body ({sorted(de421.BODIES)}), a "
                    "catalogued small body (small_bodies.json) nor one a problem declares "
                    "(its definition's bodies section)")

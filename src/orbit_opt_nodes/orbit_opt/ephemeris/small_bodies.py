@@ -94,3 +94,6 @@ def state(name: str, t_mjd2000: float):
         raise ValueError(f"small body {name!r} has no elements in small_bodies.json "
                          f"({ent.get('source', 'no source')})")
     return bodies.state_of(d, t_mjd2000, name)
+
+
+bodies.use_catalogue(known, definition)   # body_state and the registry look names up here
