@@ -25,11 +25,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tests", "support"))
 
 import netns
-from paths import INSTALL, SUPPORT
+from paths import LOSSY_LINKS_PROFILE, SUPPORT
 
 EVALUATOR_HOSTS = tuple(os.environ.get("SCALE_HOSTS", "BCD"))   # round-robin
-PROFILE = os.path.join(INSTALL, "orbit_opt_nodes", "share", "orbit_opt_nodes", "config",
-                       "fastdds_lossy_links.xml")
 # waits on hostA until the manager's /diagnostics counts N evaluators reachable
 PROBE = """
 import sys, time, rclpy
@@ -104,7 +102,8 @@ def run_count(n: int, overrides: list[str], profile: str | None, server: bool) -
                        "audited_rows")}
     b = max(delta["batches"], 1.0)
     return dict(evaluators=n, discovery_s=round(discovery_s, 2),
-                discovery_kb=round((bytes1 - bytes0) / 1e3, 1), discovery_packets=packets1 - packets0,
+                discovery_kb=round((bytes1 - bytes0) / 1e3, 1),
+                discovery_packets=packets1 - packets0,
                 wall_s=round(r["wall_time_s"], 2), manager_cpu_s=round(manager_cpu_s, 2),
                 evaluations=r["evaluations"],
                 evaluations_per_s=round(r["evaluations"] / r["wall_time_s"], 1),
@@ -135,7 +134,7 @@ def main():
                  "refinement.candidates=2"]
     rows = []
     for n in (int(c) for c in args.counts.split(",")):
-        row = run_count(n, overrides, None if args.fastdds_defaults else PROFILE,
+        row = run_count(n, overrides, None if args.fastdds_defaults else LOSSY_LINKS_PROFILE,
                         args.discovery_server)
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "parameters"}), file=sys.stderr,

@@ -16,7 +16,7 @@ import time
 import netns
 import pytest
 import rosutil
-from paths import INSTALL, SUPPORT
+from paths import LOSSY_LINKS_PROFILE, SUPPORT
 from rosutil import CONT_SHORT
 
 REASON = netns.available()
@@ -35,8 +35,6 @@ LOSSY_RUN = ["method=ihm", "de.population=40", "de.max_generations=30", "de.seed
              "refinement.candidates=2"]
 CLIENT = os.path.join(SUPPORT, "multihost_client.py")
 OUTAGE_S = 25.0
-LOSSY_LINKS_PROFILE = os.path.join(INSTALL, "orbit_opt_nodes", "share", "orbit_opt_nodes", "config",
-                                   "fastdds_lossy_links.xml")
 
 
 def _figure(**kw):

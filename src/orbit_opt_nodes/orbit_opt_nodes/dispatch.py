@@ -124,9 +124,6 @@ class Dispatcher:
         with self._lock:
             return self._heard.get(name, (-1e18, set(), None))
 
-    def _reachable(self, name: str) -> bool:
-        return time.time() - self.heard(name)[0] < self.stale_s
-
     def live_evaluators(self, suffix: str = common.EVALUATE_SERVICE) -> list[str]:
         """Services of the evaluators heard within stale_s and not dropped, whose service our
         client has matched (a request sent before that is delivered to nobody). The list
@@ -134,10 +131,11 @@ class Dispatcher:
         learns only the endpoints it has matched, and a query over every service of a large
         graph is slow."""
         srv = S.Refine if suffix == common.REFINE_SERVICE else S.EvaluateBatch
+        now = time.time()
         with self._lock:
-            names = sorted(self._heard)
-        return [s for s in (common.evaluator_service(n, suffix) for n in names
-                            if n not in self.banned and self._reachable(n))
+            names = sorted(n for n, (t_heard, _, _) in self._heard.items()
+                           if now - t_heard < self.stale_s and n not in self.banned)
+        return [s for s in (common.evaluator_service(n, suffix) for n in names)
                 if self._client(s, srv).service_is_ready()]
 
     def _trusted(self, live: list[str]) -> list[str]:
@@ -356,10 +354,11 @@ class Dispatcher:
         while True:
             live = self._live_or_wait(suffix, inflight, cancelled, on_wait, state)
             todo = [idx for idx in todo if pending(idx)]
+            trusted = self._trusted(live)
             if not todo and not inflight and pending_rows.any():
-                todo = self._chunks(pending_rows, self._trusted(live), avoid, kind)
+                todo = self._chunks(pending_rows, trusted, avoid, kind)
             busy = {e.svc for e in inflight.values()}
-            idle = [s for s in self._trusted(live) if s not in busy]
+            idle = [s for s in trusted if s not in busy]
             for idx in list(todo):
                 ban = set(avoid[idx].tolist()) if avoid is not None else set()
                 if ban and all(_name_of(s) in ban for s in live):
@@ -385,7 +384,7 @@ class Dispatcher:
                 inflight[rid] = _Sent(self._call(self._client(svc), req), svc, idx,
                                       common.request_key(run_id, rid))
                 self.stats["requests"] += 1
-                self.node.get_logger().debug(f"batch {common.request_key(run_id, rid)} sent to {svc}")
+                self.node.get_logger().debug(f"batch {inflight[rid].key} sent to {svc}")
             now = time.time()
             for q in list(inflight):
                 e = inflight[q]
@@ -439,8 +438,6 @@ class Dispatcher:
         idx = np.flatnonzero(pending_rows)
         t_row = self._row_cpu.get(kind)
         if avoid is not None:
-            # producers in groups, each group's rows a chunk that goes to an evaluator outside
-            # it: two groups when the rows are cheap, up to one per producer when they are not
             names = sorted(set(avoid[idx].tolist()))
             want = len(names) if t_row is None else int(len(idx) * t_row / self.min_request_s)
             groups = max(min(2, len(names)), min(len(names), want))

@@ -94,7 +94,8 @@ class Evaluator(Node):
                 self.recent.popleft()
             rate = sum(n for _, n in self.recent) / 10.0
             msg = M.EvaluatorStatus(
-                stamp=convert.stamp_now(self), evaluator=self.get_name(), hostname=self.hostname, cpus=self.cpus,
+                stamp=convert.stamp_now(self), evaluator=self.get_name(), hostname=self.hostname,
+                cpus=self.cpus,
                 started=self.started,
                 holding=sorted(self.holding), batches_done=self.counts["batches"],
                 rows_done=self.counts["rows"], jobs_done=self.counts["jobs"],
