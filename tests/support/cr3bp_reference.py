@@ -199,7 +199,9 @@ def check_stored(case, pos_tol=1e-7, vel_tol=1e-6):
         T, c = ref_units(sol)
         assert leg["x0"][6] == pytest.approx(m0 - T / c * sp["duration"], rel=1e-12)
         s_end = ref_spiral(sol, sp["duration"])
-        assert np.max(np.abs(s_end[:6] - x0)) < 1e-8, s_end[:6] - x0
+        # DOP853 at rtol 1e-13 over the ~60 revolutions: 1.0e-8 measured on the stored
+        # 13.14 TU spiral
+        assert np.max(np.abs(s_end[:6] - x0)) < 3e-8, s_end[:6] - x0
         assert s_end[6] == pytest.approx(leg["x0"][6], rel=1e-12)
     else:
         assert leg["x0"][6] == m0
@@ -240,7 +242,12 @@ def stored_gto():
     return store.load("gto-l1halo")
 
 
-problem_of = resume.gto_problem
+def problem_of(rec):
+    """The stored GTO record's problem with its omega fixed (chi = TOF, tau_s, tau_h), the
+    base of the kick studies whatever mode the record was solved in."""
+    return resume.gto_problem(rec, fixed_omega=True)
+
+
 z_of = resume.unknowns
 
 

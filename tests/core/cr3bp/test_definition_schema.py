@@ -130,7 +130,8 @@ def test_optional_keys_include_the_derivable_bounds_so_they_can_be_overridden():
     assert optional_definition_keys(_definition(CIRC)) == {"dv0_bounds_km_s": [0.0, 0.0],
                                                            "tau_h_bounds": [0.0, T1]}
     assert set(optional_definition_keys(_definition(GTO))) == {
-        "dv0_bounds_km_s", "dv0_in_chi", "tau_s_bounds", "tau_h_bounds"}
+        "dv0_bounds_km_s", "dv0_in_chi", "omega_in_chi", "omega_bounds", "tau_s_bounds",
+        "tau_h_bounds"}
     p = catalogue.builtin(CIRC).with_overrides(["definition.tau_h_bounds=0.3,0.4"])
     assert p.transfer.tau_h_bounds == (0.3, 0.4) and p.definition["tau_h_bounds"] == [0.3, 0.4]
     with pytest.raises(ProblemError, match=r"^definition\.tau_h_bounds: lower 0.4"):

@@ -16,7 +16,7 @@ from orbit_opt.verify.cr3bp import check_record
 
 C = EARTH_MOON
 KM_S = C.time_s / C.length_km           # 1 km/s in L/TU
-STORED_M_F = 902.3656                   # kg, the stored no-kick solution (rounded down)
+STORED_M_F = 902.3656                   # kg, the step-(1) omega's no-kick optimum (rounded down)
 
 
 @pytest.fixture(scope="module")
@@ -100,18 +100,27 @@ def test_costate_gradient_matches_tracked_differences_at_a_zero_kick(lifted):
     assert np.allclose(g[:3], g3, rtol=1e-6, atol=1e-12)
     # at dv0 = 0 the direction does not matter: exactly 0
     assert g[4] == 0.0 and g[5] == 0.0
-    # + 4.2 kg per m/s prograde (docs/results: 4.205 by differences at fixed chi)
-    assert 4.0 < g[3] * m0 / 1000.0 < 4.4
+    # kg per m/s prograde: +4.2 at the step-(1) omega's optimum (902.37 kg), -0.16 at the
+    # omega-in-chi one; either way not flat
+    assert abs(g[3] * m0 / 1000.0) > 0.01
     p0 = ev.add(chi, r)
-    fd = np.zeros(6)
+    fd, one_sided = np.zeros(6), set()
     for j, h in ((3, 1e-7), (4, 1e-3), (5, 1e-3), (1, 1e-6)):
         cp, cm = chi.copy(), chi.copy()
         cp[j] += h
         cm[j] -= h
         rp, rm = ev.track(cp, p0), ev.track(cm, p0)
+        if not (rp.converged and rm.converged):
+            # the stored point may sit where a thrust arc is about to be born (the NLP
+            # stopped at that kink): the derivative on the side the family continues to
+            assert rp.converged or rm.converged
+            fd[j] = (rp.m_f - r.m_f) / h if rp.converged else (r.m_f - rm.m_f) / h
+            one_sided.add(j)
+            continue
         assert rp.converged and rm.converged
         fd[j] = (rp.m_f - rm.m_f) / (2 * h)
-    assert fd[3] == pytest.approx(g[3], rel=1e-3)
+    # one-sided differences are first order: 1.4e-3 relative measured on dv0
+    assert fd[3] == pytest.approx(g[3], rel=5e-3 if 3 in one_sided else 1e-3)
     assert fd[4] == 0.0 and fd[5] == 0.0
     assert fd[1] == pytest.approx(g[1], rel=1e-2, abs=1e-6)
 
@@ -120,21 +129,28 @@ def test_costate_gradient_matches_tracked_differences_at_a_zero_kick(lifted):
 
 @pytest.fixture(scope="module")
 def optimised(lifted):
+    """A short NLP from a 2 m/s kick along the side the gradient disfavours (tracked there):
+    it must move the kick back toward the better side."""
     rec, base, pk, chi, r = lifted
     ev = ChiEvaluator(pk, leg=pk.leg_solver())
-    o = optimise_tr(ev, ev.add(chi, r), radius=0.005, rounds=2, maxiter=6)
-    return pk, o, store.build_record(pk, o.chi, o.res)
+    g = ev.costate_gradient(chi, r)
+    worse = np.r_[chi[:3], 2e-3, 0.0 if g[3] < 0 else math.pi, 0.0]
+    p0 = ev.add(chi, r)
+    rw = ev.track(worse, p0)
+    assert rw.converged
+    o = optimise_tr(ev, ev.add(worse, rw), radius=0.005, rounds=2, maxiter=6)
+    return pk, o, store.build_record(pk, o.chi, o.res), rw, worse
 
 
-def test_short_nlp_with_the_kick_in_chi_beats_the_stored_m_f(optimised):
-    pk, o, out = optimised
-    assert o.res.converged and o.res.m_f * pk.spacecraft.m0_kg > STORED_M_F
-    assert o.chi[3] > 0.0                                   # it used the kick
+def test_short_nlp_with_the_kick_in_chi_gains_on_its_start(optimised):
+    pk, o, out, rw, worse = optimised
+    assert o.res.converged and o.res.m_f > rw.m_f and o.res.m_f * 1000.0 > STORED_M_F
+    assert o.chi[3] != worse[3] or o.chi[4] != worse[4]     # it moved the kick
     assert np.all(o.chi >= pk.lower()) and np.all(o.chi <= pk.upper())
 
 
 def test_its_record_passes_the_checks(optimised):
-    pk, o, out = optimised
+    pk, o, out, rw, worse = optimised
     dep = out["departure"]
     assert dep["dv0_km_s"] == float(o.chi[3]) and dep["kick_in_chi"]
     assert dep["dv0_direction"]["alpha0"] == float(o.chi[4])
@@ -168,7 +184,9 @@ def test_definition_round_trip_and_override():
     base = catalogue.builtin("paper001-gto-l1halo")
     on = base.with_overrides(["definition.dv0_bounds_km_s=0,0.1", "definition.dv0_in_chi=true"])
     assert on.transfer.chi_kick and on.to_dict()["definition"]["dv0_in_chi"] is True
-    off = base.with_overrides(["definition.dv0_bounds_km_s=0,0.1"])
+    assert on.transfer.chi_names[-1] == "omega"             # the catalogue's omega in chi
+    off = base.with_overrides(["definition.dv0_bounds_km_s=0,0.1",
+                               "definition.omega_in_chi=false"])
     assert not off.transfer.chi_kick and "dv0_in_chi" not in off.to_dict()["definition"]
 
 

@@ -11,6 +11,7 @@ from orbit_opt.cr3bp import EARTH_MOON, spiral, store
 from orbit_opt.verify import cr3bp as check
 from orbit_opt.verify.cr3bp import check_record
 from orbit_opt.cr3bp.gto import GtoToHaloProblem
+from orbit_opt.cr3bp.nlp import ChiEvaluator, Point
 from orbit_opt.cr3bp.omega_search import search_omega
 from orbit_opt.cr3bp.definition import from_definition, to_definition
 from orbit_opt.cr3bp.problem import kick_direction
@@ -27,27 +28,35 @@ TAU_SHORT = 5.0                          # TU: a short spiral keeps the searches
 # ------------------------------------------------------------------------ off = as before
 
 def test_kick_off_reproduces_todays_omega_definition_and_records():
-    """The default problem (dv0_bounds_km_s = (0, 0)) gives the stored solution's omega,
-    departure, spiral and problem blocks exactly, and the catalogue definition as before."""
+    """The default problem (dv0_bounds_km_s = (0, 0), omega by step 1) gives the step (1)
+    omega the stored solution records as its predecessor's; with the stored omega fixed,
+    the stored departure and spiral blocks exactly; the catalogue definition as before plus
+    omega in chi."""
     rec = stored_gto()
     p = GtoToHaloProblem(name=rec["problem"]["name"])
     assert p.dv0_bounds_km_s == (0.0, 0.0) and not p.kick and p.dv0_kick is None
     assert p.kick_value == (0.0, 0.0, 0.0) and p.departure_search() is None
-    chi = np.array([rec["chi"][k] for k in p.chi_names])
-    assert p.omega_value == rec["departure"]["omega"]
-    assert p.departure_record(chi) == rec["departure"]
-    assert p.spiral_record(chi) == rec["spiral"]
-    assert p.spec() == rec["problem"]
     assert np.array_equal(p.start_state, p.gto_state)
     # the search itself, with the kick argument at its default, is today's
     r = search_omega(p.rp_lu, p.ra_lu, p.tau_max, MU, p.T, p.c)
-    assert r.omega == rec["departure"]["omega"]
+    step1 = rec["previous"]["omega"] if rec["departure"].get("omega_in_chi") else \
+        rec["departure"]["omega"]
+    assert r.omega == step1 and p.omega_value == step1
+    fixed = problem_of(rec)
+    chi = np.array([rec["chi"][k] for k in fixed.chi_names])
+    dep = fixed.departure_record(chi)
+    assert dep["omega"] == rec["departure"]["omega"] and dep["state"] == rec["departure"]["state"]
+    sp = fixed.spiral_record(chi)
+    assert sp["state_end"] == rec["spiral"]["state_end"] and sp["state0"] == rec["spiral"]["state0"]
+    # the mass by the dense spiral here, by the chi-departure propagation in the record
+    assert sp["m_end_kg"] == pytest.approx(rec["spiral"]["m_end_kg"], rel=1e-14)
     d = to_definition(p)
     assert "dv0_bounds_km_s" not in d and "dv0_kick" not in d["departure"]
+    assert "omega_in_chi" not in d
     from orbit_opt import catalogue
     cat = catalogue.builtin("paper001-gto-l1halo").to_dict()["definition"]
     assert "dv0_bounds_km_s" not in cat and cat == to_definition(
-        GtoToHaloProblem(name="paper001-gto-l1halo"))
+        GtoToHaloProblem(name="paper001-gto-l1halo", omega_in_chi=True))
     # an override of something else leaves the definition without the key
     assert "dv0_bounds_km_s" not in catalogue.builtin("paper001-gto-l1halo").with_overrides(
         ["search.seed=3"]).to_dict()["definition"]
@@ -143,14 +152,21 @@ def test_kick_record_fields(searched):
 def kicked_record():
     """The stored GTO extremal with a 1 cm/s kick (alpha0 0.3, delta0 0.2) at its perigee,
     given (dv0_kick), the leg's bang-bang solved from the stored costates (the spiral end
-    moves by ~2000 km: a kick of 0.1 m/s is already out of Newton's reach there)."""
+    moves by ~2000 km, out of Newton's reach from the stored costates: the leg is tracked
+    there with the kick in chi, then solved with the kick given)."""
     rec = stored_gto()
     base = problem_of(rec)
     pb = dataclasses.replace(base, dv0_bounds_km_s=(0.0, 0.1), dv0_kick=(1e-5, 0.3, 0.2))
     chi = np.array([rec["chi"][k] for k in pb.chi_names])
     x0, xf, tof = pb.boundary(chi)
     assert np.max(np.abs(x0[:6] - base.boundary(chi)[0][:6])) > 1e-3     # it moved
-    r = pb.leg_solver().bang_bang(x0, xf, tof, z_of(rec))
+    pk = dataclasses.replace(base, dv0_bounds_km_s=(0.0, 0.1), dv0_in_chi=True)
+    leg = pb.leg_solver()
+    r0 = leg.bang_bang(*base.boundary(chi), z_of(rec))
+    tracked = ChiEvaluator(pk, leg=leg).track(np.r_[chi, 1e-5, 0.3, 0.2],
+                                              Point(np.r_[chi, 0.0, 0.0, 0.0], r0))
+    assert tracked.converged
+    r = leg.bang_bang(x0, xf, tof, tracked.z)
     assert r.converged
     return pb, store.build_record(pb, chi, r)
 
@@ -209,7 +225,12 @@ def test_the_kick_can_be_switched_on_by_an_override():
     from orbit_opt import catalogue
     from orbit_opt.errors import ProblemError
     from orbit_opt.cr3bp.request import cr3bp_from_dict
-    base = catalogue.builtin("paper001-gto-l1halo")
+    # the kick searched by step (1) fixes omega too: not with omega in chi
+    with pytest.raises(ProblemError, match="definition.omega_in_chi"):
+        catalogue.builtin("paper001-gto-l1halo").with_overrides(
+            ["definition.dv0_bounds_km_s=0,0.06"])
+    base = catalogue.builtin("paper001-gto-l1halo").with_overrides(
+        ["definition.omega_in_chi=false"])
     on = base.with_overrides(["definition.dv0_bounds_km_s=0,0.06"])
     assert on.transfer.kick and on.transfer.dv0_bounds_km_s == (0.0, 0.06)
     assert on.to_dict()["definition"]["dv0_bounds_km_s"] == [0.0, 0.06]

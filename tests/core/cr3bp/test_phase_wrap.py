@@ -25,7 +25,8 @@ def test_periods_are_the_phases_with_a_whole_period_box():
     assert list(np.isfinite(circ.periods())) == [False, True, False, True, True]
     assert circ.periods()[1] == pytest.approx(2 * math.pi)
     gto = catalogue.builtin("paper001-gto-l1halo").transfer
-    assert list(np.isfinite(gto.periods())) == [False, False, True]     # tau_s: a spiral
+    # tau_s: a spiral; omega (in chi) over [0, 2 pi]
+    assert list(np.isfinite(gto.periods())) == [False, False, True, True]
 
 
 @pytest.mark.parametrize("name", ["paper001-l1halo-l2halo", "paper001-circular-l1halo"])

@@ -39,14 +39,17 @@ def catalogue_entries() -> list[dict]:
                 spacecraft=dict(m0_kg=1500.0, thrust_n=0.33, isp_s=3800.0), r0_km=125000.0,
                 arrival=_halo("L1"), tof_days=[30.0, 50.0], omega_bounds=[0.0, 2.0 * math.pi],
                 inc_bounds=[-math.pi / 2, math.pi / 2], theta_bounds=[0.0, 2.0 * math.pi])
-    # Table 7: 1000 kg, 0.5 N, 3000 s, GTO perigee 400 km (apogee: the GEO radius), omega
-    # searched over a tau_max = 18.39 TU spiral, TOF [10, 35] d, tau_s in [0, tau_max] and
-    # tau_h in [0, T_h] (both derived), 4 shooting segments
+    # Table 7: 1000 kg, 0.5 N, 3000 s, GTO perigee 400 km (apogee: the GEO radius), TOF
+    # [10, 35] d, tau_s in [0, tau_max = 18.39 TU] and tau_h in [0, T_h] (both derived), 4
+    # shooting segments. omega in chi, over [0, 2 pi]: the paper fixes it after step (1) (the
+    # energy of an 18.39 TU spiral), but the leg after a shorter spiral wants another omega;
+    # with it in chi the pipeline reached 909.14 kg against 902.12-902.50 kg with step (1)'s
+    # (docs/results/paper001.md, CR3BP). omega_in_chi=false gives the paper's step (1).
     gto = dict(type="gto_to_halo", name="paper001-gto-l1halo",
                spacecraft=dict(m0_kg=1000.0, thrust_n=0.5, isp_s=3000.0),
                departure=dict(type="gto", perigee_altitude_km=400.0, apogee_radius_km=42164.0,
                               omega=None, tau_max=18.39, energy="kepler"),
-               arrival=_halo("L1"), tof_days=[10.0, 35.0], segments=4)
+               arrival=_halo("L1"), tof_days=[10.0, 35.0], segments=4, omega_in_chi=True)
     return [
         # trust box 0.0075 / 3 halvings: from the same bang-bang start 997.7910 kg in 166
         # NLP evaluations (9 s) against 997.7874 kg in 244 (23 s) with 0.005 / 6; 0.02 was
@@ -65,8 +68,7 @@ def catalogue_entries() -> list[dict]:
              description="Paper 001 section 5.5.1, Tables 5-6: circular r0 125 000 km -> L1 "
                          "halo (A_z 8000 km), 1500 kg, 0.33 N, 3800 s, TOF 30-50 d "
                          "(paper: ~49 d, 1481.5 kg, 13 switches)"),
-        # the transfer resolves omega itself (the spiral's omega search, deterministic);
-        # the rows are chi = (TOF, tau_s, tau_h) with multiple-shooting energy legs
+        # the rows are chi = (TOF, tau_s, tau_h, omega) with multiple-shooting energy legs
         dict(name=gto["name"], definition=gto, dynamics=CR3BP,
              # 16 x 4 rows found no row of utilisation <= 0.5 (both fuel starts failed);
              # 24 x 8 did (docs/research-log/cr3bp-halo.md)
@@ -74,6 +76,6 @@ def catalogue_entries() -> list[dict]:
                          generations=8),
              description="Paper 001 section 5.5.2, Tables 7-8: GTO (perigee 400 km, apogee "
                          "42 164 km) -> tangential spiral -> L1 halo (A_z 8000 km), 1000 kg, "
-                         "0.5 N, 3000 s, TOF 10-35 d, tau_s 0-18.39 TU (paper: omega 0.078, "
-                         "m_f 0.9074 m0, 77.11 d)"),
+                         "0.5 N, 3000 s, TOF 10-35 d, tau_s 0-18.39 TU, omega in chi (paper: "
+                         "omega 0.078 fixed by step 1, m_f 0.9074 m0, 77.11 d)"),
     ]

@@ -174,6 +174,12 @@ class GtoToHaloDefinition:
     dv0_in_chi: Bool = False
     """With the kick on: the kick (dv0 [km/s], alpha0 [rad], delta0 [rad]) in chi, optimised
     by the NLP; false: fixed by step (1) (or given as departure.dv0_kick)."""
+    omega_in_chi: Bool = False
+    """The GTO orientation omega [rad] in chi (its last component), chosen by the global
+    stage and the NLP for the spiral actually flown; false: fixed by step (1) or given as
+    departure.omega (which then must be null). The paper fixes it after step (1)."""
+    omega_bounds: Box = (0.0, 2.0 * math.pi)
+    """Bounds of omega [rad] with omega_in_chi; spanning 2 pi, omega is periodic."""
 
 
 _SCHEMAS = {"halo_to_halo": HaloToHaloDefinition, "circular_to_halo": CircularToHaloDefinition,
@@ -234,7 +240,8 @@ def _problem(s):
         kw.update({k: getattr(s.departure, k) for k in _GTO_DEPARTURE},
                   tau_s_bounds=s.tau_s_bounds, tau_h_bounds=s.tau_h_bounds,
                   segments=s.segments, dv0_bounds_km_s=s.dv0_bounds_km_s,
-                  dv0_in_chi=s.dv0_in_chi)
+                  dv0_in_chi=s.dv0_in_chi, omega_in_chi=s.omega_in_chi,
+                  omega_bounds=s.omega_bounds)
     try:
         return cls(**kw)
     except FieldError as exc:
@@ -310,7 +317,8 @@ def optional_definition_keys(d: dict) -> dict:
     Returns
     -------
     dict
-        gto_to_halo: dv0_bounds_km_s [0, 0], dv0_in_chi False, and tau_s_bounds, tau_h_bounds
+        gto_to_halo: dv0_bounds_km_s [0, 0], dv0_in_chi False, omega_in_chi False,
+        omega_bounds [0, 2 pi], and tau_s_bounds, tau_h_bounds
         when derived; circular_to_halo: dv0_bounds_km_s [0, 0] and tau_h_bounds when derived;
         halo_to_halo: tau_h1_bounds, tau_h2_bounds when derived.
 
@@ -324,6 +332,8 @@ def optional_definition_keys(d: dict) -> dict:
         out["dv0_bounds_km_s"] = [0.0, 0.0]
     if d.get("type") == "gto_to_halo":
         out["dv0_in_chi"] = False
+        out["omega_in_chi"] = False
+        out["omega_bounds"] = [0.0, 2.0 * math.pi]
     out.update(derived_values(d))
     return out
 
@@ -369,6 +379,9 @@ def to_definition(p) -> dict:
         kf = p.kick_fields()          # {} with the kick off: the definition as before
         if "dv0_kick" in kf:
             dep["dv0_kick"] = kf.pop("dv0_kick")
+        kf.update(p.omega_fields())   # {} with omega fixed; default bounds left out
+        if kf.get("omega_bounds") == [0.0, 2.0 * math.pi]:
+            del kf["omega_bounds"]
         return dict(type="gto_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
                     departure=dep, arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),
                     **_given(p, "tau_s_bounds", "tau_h_bounds"), segments=int(p.segments),

@@ -37,6 +37,13 @@ the joint (omega, kick) energy search picks a spiral that is a worse start for t
 docs/research-log/cr3bp-halo.md). x0(chi) = the spiral's state at tau_s from the perigee
 state plus kick(chi) (spiral.end_state, cached per (kick, tau_s)); d x0 / d kick by central
 differences of that propagation, the mass row independent of the kick.
+
+omega in chi (omega_in_chi = True; off by default, the paper fixes omega after step 1):
+chi gains omega [rad] as its last component, within omega_bounds (default [0, 2 pi], then
+periodic), so the global stage and the NLP choose the GTO orientation for the spiral that
+is actually flown (tau_s) and the leg after it, instead of step (1)'s energy after tau_max.
+No step (1) then (omega given conflicts; a kick must be in chi or given). x0(chi) as in the
+kick-in-chi mode, d x0 / d omega by central differences (OMEGA_FD_STEP).
 """
 from __future__ import annotations
 
@@ -65,7 +72,7 @@ from orbit_opt.cr3bp.problem import (
     phase_bounds,
 )
 from orbit_opt.cr3bp.segmented_leg import MultipleShootingLegSolver
-from orbit_opt.schema import Bool, Finite, Int, Positive
+from orbit_opt.schema import Bool, Box, Finite, Int, Positive
 from orbit_opt.spacecraft import Spacecraft
 
 # ---- the value types of the GTO departure (cr3bp.definition's schema) -----------------------
@@ -152,6 +159,10 @@ def kicked_x0(rp_lu, ra_lu, omega, mu, T, c, kick_vu, tau_s):
 
 
 KICK_FD_STEPS = (1e-8, 1e-6, 1e-6)      # central-difference steps: dv0 [L/TU], alpha0, delta0
+# omega's central-difference step [rad]: the spiral end moves linearly in omega up to 1e-4 rad
+# (0.13 km per 1e-6 rad); at the stored solution the costate gradient from it agreed with
+# differences of m_f to 2e-6 relative (docs/research-log/cr3bp-halo.md)
+OMEGA_FD_STEP = 1e-7
 
 
 @dataclass(frozen=True)
@@ -199,6 +210,10 @@ class GtoToHaloProblem(CurveToHaloChi):
         A given kick (dv0_km_s, alpha0 [rad], delta0 [rad]); None: searched (kick on).
     dv0_in_chi : bool, optional
         The kick in chi, optimised by the NLP (kick on only).
+    omega_in_chi : bool, optional
+        omega in chi (last), searched by the global stage and the NLP; no step (1).
+    omega_bounds : tuple (float, float), optional
+        omega's bounds [rad] with omega_in_chi (default [0, 2 pi]: periodic).
 
     Attributes
     ----------
@@ -229,6 +244,8 @@ class GtoToHaloProblem(CurveToHaloChi):
     dv0_bounds_km_s: tuple = (0.0, 0.0)   # initial kick [km/s]; (0, 0) = none
     dv0_kick: tuple | None = None       # (dv0_km_s, alpha0, delta0) given; None: searched
     dv0_in_chi: bool = False            # the kick in chi, optimised by the NLP (kick on only)
+    omega_in_chi: bool = False          # omega in chi (last), no step (1)
+    omega_bounds: tuple = (0.0, 2.0 * math.pi)   # rad, with omega_in_chi
     chi_names: tuple = field(default=("tof", "tau_s", "tau_h"), init=False)
     derived: tuple = field(default=(), init=False, compare=False, repr=False)
 
@@ -275,6 +292,22 @@ class GtoToHaloProblem(CurveToHaloChi):
             object.__setattr__(self, "chi_names", ("tof", "tau_s", "tau_h", "dv0_km_s",
                                                    "alpha0", "delta0"))
         phase_bounds(self, "tau_h_bounds", halo_of("arrival", self.arrival, self.constants).T_h)
+        self._check_omega_in_chi()
+
+    def _check_omega_in_chi(self):
+        on = self.omega_in_chi
+        on = bool(on) if isinstance(on, np.bool_) else checked("omega_in_chi", Bool, on)
+        object.__setattr__(self, "omega_in_chi", on)
+        object.__setattr__(self, "omega_bounds", checked("omega_bounds", Box, self.omega_bounds))
+        if not on:
+            return
+        if self.omega is not None:
+            raise field_error(("omega",), "a given omega conflicts with omega_in_chi (omega is "
+                                          "in chi)")
+        if self.kick and not self.dv0_in_chi and self.dv0_kick is None:
+            raise field_error(("omega_in_chi",), "with the kick on, needs dv0_in_chi or a "
+                                                 "given dv0_kick (step 1 would fix omega)")
+        object.__setattr__(self, "chi_names", self.chi_names + ("omega",))
 
     def _check_kick(self, k):
         if not self.kick:
@@ -389,7 +422,16 @@ class GtoToHaloProblem(CurveToHaloChi):
 
     @property
     def omega_value(self) -> float:
-        """The GTO orientation used [rad]: given, or step (1)'s (with the kick, if any)."""
+        """The GTO orientation used [rad]: given, or step (1)'s (with the kick, if any); with
+        omega in chi there is none (omega_of(chi)).
+
+        Raises
+        ------
+        ValueError
+            With omega_in_chi.
+        """
+        if self.omega_in_chi:
+            raise ValueError("omega is in chi (omega_in_chi): use omega_of(chi)")
         if self.omega is not None:
             return float(self.omega)
         if self.kick and not self.dv0_in_chi:
@@ -398,10 +440,36 @@ class GtoToHaloProblem(CurveToHaloChi):
             return float(self.departure_search().omega)
         return self.omega_search()[0]
 
+    def omega_of(self, chi) -> float:
+        """The GTO orientation [rad] at chi: chi's last component with omega_in_chi, else
+        omega_value.
+
+        Parameters
+        ----------
+        chi : array
+            The point (class docstring).
+
+        Returns
+        -------
+        float
+            omega [rad].
+        """
+        return float(chi[-1]) if self.omega_in_chi else self.omega_value
+
+    @property
+    def chi_departure(self) -> bool:
+        """The spiral's start depends on chi (the kick or omega in chi)."""
+        return self.chi_kick or self.omega_in_chi
+
     @property
     def gto_state(self) -> np.ndarray:
-        """The GTO perigee state (6, before any kick)."""
+        """The GTO perigee state (6, before any kick); with omega in chi: gto_state_of(chi)."""
         return spiral.gto_perigee_state(self.rp_lu, self.ra_lu, self.omega_value,
+                                        self.constants.mu)
+
+    def gto_state_of(self, chi) -> np.ndarray:
+        """The GTO perigee state (6, before any kick) at chi's omega."""
+        return spiral.gto_perigee_state(self.rp_lu, self.ra_lu, self.omega_of(chi),
                                         self.constants.mu)
 
     def start_state_of(self, chi) -> np.ndarray:
@@ -417,10 +485,10 @@ class GtoToHaloProblem(CurveToHaloChi):
         array (6,)
             The perigee state plus the kick, synodic, nondimensional.
         """
-        if not self.chi_kick:
+        if not self.chi_departure:
             return self.start_state
         dv, al, de = self.kick_of(chi)
-        return spiral.gto_start_state(self.rp_lu, self.ra_lu, self.omega_value,
+        return spiral.gto_start_state(self.rp_lu, self.ra_lu, self.omega_of(chi),
                                       self.constants.mu, dv * self.km_s_to_vu, al, de)
 
     @property
@@ -479,6 +547,8 @@ class GtoToHaloProblem(CurveToHaloChi):
         b = super().lower()
         if self.chi_kick:
             b = np.r_[b, self.dv0_bounds_km_s[0], -math.pi, -math.pi / 2]
+        if self.omega_in_chi:
+            b = np.r_[b, self.omega_bounds[0]]
         return b
 
     def upper(self):
@@ -486,15 +556,31 @@ class GtoToHaloProblem(CurveToHaloChi):
         b = super().upper()
         if self.chi_kick:
             b = np.r_[b, self.dv0_bounds_km_s[1], math.pi, math.pi / 2]
+        if self.omega_in_chi:
+            b = np.r_[b, self.omega_bounds[1]]
         return b
+
+    def _phase_periods(self):
+        # (TOF, tau_s, tau_h [, kick] [, omega]): the spiral is not periodic; omega is when
+        # its bounds span 2 pi
+        per = [math.nan, math.nan, self.halo2.T_h] + [math.nan] * (len(self.chi_names) - 3)
+        if self.omega_in_chi:
+            per[-1] = 2 * math.pi
+        return per
 
     def _kick_vu(self, kick):
         dv, al, de = kick
         return (float(dv) * self.km_s_to_vu, float(al), float(de))
 
-    def _x0_kicked(self, kick_vu, tau_s):
-        return kicked_x0(self.rp_lu, self.ra_lu, self.omega_value, self.constants.mu,
+    def _x0_kicked(self, kick_vu, tau_s, omega):
+        return kicked_x0(self.rp_lu, self.ra_lu, float(omega), self.constants.mu,
                           self.T, self.c, tuple(map(float, kick_vu)), float(tau_s)).copy()
+
+    def _x0_at(self, chi, kick_vu=None, omega=None):
+        """x0 at chi (the chi-departure modes), kick [L/TU, rad, rad] and omega as given."""
+        k = self._kick_vu(self.kick_of(chi)) if kick_vu is None else kick_vu
+        om = self.omega_of(chi) if omega is None else omega
+        return self._x0_kicked(k, float(chi[1]), om)
 
     def boundary(self, chi):
         """The fixed boundary states of the TPBVP at chi.
@@ -513,11 +599,9 @@ class GtoToHaloProblem(CurveToHaloChi):
         tof : float
             Time of flight [TU].
         """
-        if not self.chi_kick:
+        if not self.chi_departure:
             return super().boundary(chi)
-        tof, ts, th = (float(v) for v in chi[:3])
-        x0 = self._x0_kicked(self._kick_vu(chi[3:6]), ts)
-        return x0, self.halo2.state(th), tof
+        return self._x0_at(chi), self.halo2.state(float(chi[2])), float(chi[0])
 
     def boundary_jacobian(self, chi):
         """(dx0/dchi (7, n), dxf/dchi (6, n), dtof/dchi (n,)); with the kick in chi, the kick
@@ -538,19 +622,26 @@ class GtoToHaloProblem(CurveToHaloChi):
         dt : array (n,)
             dTOF/dchi.
         """
-        if not self.chi_kick:
+        if not self.chi_departure:
             return super().boundary_jacobian(chi)
-        tof, ts, th = (float(v) for v in chi[:3])
-        k = np.array(self._kick_vu(chi[3:6]))
-        d0, df, dt = np.zeros((7, 6)), np.zeros((6, 6)), np.zeros(6)
-        d0[:, 1] = spiral.rhs(self._x0_kicked(k, ts), self.constants.mu, self.T, self.c)
-        for j, h in enumerate(KICK_FD_STEPS):
-            kp, km = k.copy(), k.copy()
-            kp[j] += h
-            km[j] -= h
-            d0[:6, 3 + j] = (self._x0_kicked(kp, ts)[:6] - self._x0_kicked(km, ts)[:6]) / (2 * h)
-        d0[:, 3] *= self.km_s_to_vu
-        df[:, 2] = self.halo2.state_rate(th)
+        n = len(chi)
+        k = np.array(self._kick_vu(self.kick_of(chi)))
+        om = self.omega_of(chi)
+        d0, df, dt = np.zeros((7, n)), np.zeros((6, n)), np.zeros(n)
+        d0[:, 1] = spiral.rhs(self._x0_at(chi, k, om), self.constants.mu, self.T, self.c)
+        if self.chi_kick:
+            for j, h in enumerate(KICK_FD_STEPS):
+                kp, km = k.copy(), k.copy()
+                kp[j] += h
+                km[j] -= h
+                d0[:6, 3 + j] = (self._x0_at(chi, kp, om)[:6] -
+                                 self._x0_at(chi, km, om)[:6]) / (2 * h)
+            d0[:, 3] *= self.km_s_to_vu
+        if self.omega_in_chi:
+            h = OMEGA_FD_STEP
+            d0[:6, n - 1] = (self._x0_at(chi, k, om + h)[:6] -
+                             self._x0_at(chi, k, om - h)[:6]) / (2 * h)
+        df[:, 2] = self.halo2.state_rate(float(chi[2]))
         dt[0] = 1.0
         return d0, df, dt
 
@@ -569,15 +660,19 @@ class GtoToHaloProblem(CurveToHaloChi):
             it was found, the spiral's start state; with the kick also dv0_km_s, its direction and
             the unkicked gto_perigee_state.
         """
-        om = self.omega_value
+        om = self.omega_of(chi)
+        objective = "in chi (global stage and NLP)" if self.omega_in_chi else \
+            f"{self.energy} energy after tau_max = {self.tau_max} TU"
         d = dict(type="gto", perigee_altitude_km=float(self.perigee_altitude_km),
                  apogee_radius_km=float(self.apogee_radius_km), r_earth_km=R_EARTH_KM,
                  omega=float(om), omega_given=self.omega is not None,
-                 omega_objective=f"{self.energy} energy after tau_max = {self.tau_max} TU",
+                 omega_objective=objective,
                  frame="geocentric, Earth-Moon plane, prograde; synodic axes at t0",
                  state=list(map(float, self.start_state_of(chi))))
+        if self.omega_in_chi:
+            d.update(omega_in_chi=True)
         if not self.kick:
-            if self.omega is None:
+            if self.omega is None and not self.omega_in_chi:
                 _, e, n, _ = self.omega_search()
                 d.update(omega_energy=float(e), omega_evaluations=int(n))
             return d
@@ -588,12 +683,12 @@ class GtoToHaloProblem(CurveToHaloChi):
             frame="at the GTO perigee: u = cos(delta0) (cos(alpha0) u_t + sin(alpha0) u_r) + "
                   "sin(delta0) u_h; u_t perigee velocity (inertial), u_r radial, "
                   "u_h = u_r x u_t (inertial axes)"),
-            gto_perigee_state=list(map(float, self.gto_state)),
+            gto_perigee_state=list(map(float, self.gto_state_of(chi))),
             kick_given=self.dv0_kick is not None, kick_point="GTO perigee (true anomaly 0)",
             propellant="none (impulse given by the launcher / a hybrid system)")
-        if self.chi_kick:
-            d.update(kick_in_chi=True)
-            if self.omega is None:
+        if self.chi_kick or self.omega_in_chi:
+            d.update(kick_in_chi=self.chi_kick)
+            if self.omega is None and not self.omega_in_chi:
                 _, e, n, _ = self.omega_search()
                 d.update(self._search_fields(", no kick (the kick is in chi)", e, n))
             return d
@@ -631,7 +726,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         """
         ts = float(chi[1])
         m0 = self.spacecraft.m0_kg
-        if self.chi_kick:
+        if self.chi_departure:
             x0 = self.boundary(chi)[0]
             return dict(law="tangential maximum thrust along the synodic velocity (eq. 42)",
                         duration=ts, state0=list(map(float, self.start_state_of(chi))),
@@ -661,7 +756,14 @@ class GtoToHaloProblem(CurveToHaloChi):
                     apogee_radius_km=self.apogee_radius_km, omega=self.omega,
                     tau_max=self.tau_max, energy=self.energy, tof_days=list(self.tof_days),
                     tau_s_bounds=list(self.tau_s_bounds), tau_h_bounds=list(self.tau_h_bounds),
-                    segments=self.segments, **self.kick_fields())
+                    segments=self.segments, **self.kick_fields(), **self.omega_fields())
+
+    def omega_fields(self):
+        """{"omega_in_chi": True, "omega_bounds": [lo, hi]} with omega in chi, {} without
+        (records and definitions unchanged)."""
+        if not self.omega_in_chi:
+            return {}
+        return dict(omega_in_chi=True, omega_bounds=list(self.omega_bounds))
 
     def kick_fields(self):
         """{"dv0_bounds_km_s": [lo, hi][, "dv0_kick": [...]]} with the kick on, {} without

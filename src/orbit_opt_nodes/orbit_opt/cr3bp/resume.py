@@ -9,13 +9,17 @@ from orbit_opt.cr3bp.gto import GtoToHaloProblem
 from orbit_opt.spacecraft import Spacecraft
 
 
-def gto_problem(rec: dict) -> GtoToHaloProblem:
-    """The GtoToHaloProblem of a stored GTO -> halo record, with its omega fixed.
+def gto_problem(rec: dict, fixed_omega: bool = False) -> GtoToHaloProblem:
+    """The GtoToHaloProblem of a stored GTO -> halo record: omega in chi if the record's was,
+    else (or with fixed_omega) omega fixed at the record's.
 
     Parameters
     ----------
     rec : dict
         A record of store.load (departure type "gto").
+    fixed_omega : bool, optional
+        The fixed-omega problem even for an omega-in-chi record (chi = its first three
+        components: the same transfer).
 
     Returns
     -------
@@ -25,11 +29,13 @@ def gto_problem(rec: dict) -> GtoToHaloProblem:
     """
     d = rec["problem"]
     sc = rec["spacecraft"]
+    # omega in chi: chi carries it (the record's departure omega is chi's)
+    om = dict(omega_in_chi=True, omega_bounds=tuple(d["omega_bounds"])) \
+        if d.get("omega_in_chi") and not fixed_omega else dict(omega=rec["departure"]["omega"])
     return GtoToHaloProblem(spacecraft=Spacecraft(sc["m0_kg"], sc["thrust_n"], sc["isp_s"]),
                             perigee_altitude_km=d["perigee_altitude_km"],
-                            apogee_radius_km=d["apogee_radius_km"],
-                            omega=rec["departure"]["omega"], tau_max=d["tau_max"],
-                            tof_days=tuple(d["tof_days"]), segments=d["segments"])
+                            apogee_radius_km=d["apogee_radius_km"], tau_max=d["tau_max"],
+                            tof_days=tuple(d["tof_days"]), segments=d["segments"], **om)
 
 
 def unknowns(rec: dict) -> np.ndarray:
