@@ -6,7 +6,8 @@ pipeline's budget allows), e.g. to see how far from stationary a stored point is
 
 The stored costates are re-solved by the exact bang-bang Newton at the stored chi first
 (m_f must reproduce), then optimise_tr (cr3bp/nlp.py) runs from there. --save stores the
-result only if it is better than the stored m_f. Last line: one JSON object.
+result only if it is better than the stored m_f. --record FILE starts from another record of
+the case (e.g. a pipeline run's). Last line: one JSON object.
 """
 import argparse
 import json
@@ -17,6 +18,8 @@ import numpy as np
 from cr3bp import make_problem  # research/cr3bp.py (the script's own directory)
 from orbit_opt.cr3bp import store
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
+from orbit_opt.cr3bp.resume import gto_problem
+from orbit_opt.cr3bp.work import samples
 
 
 def main():
@@ -26,9 +29,13 @@ def main():
     ap.add_argument("--radius", type=float, default=0.005)
     ap.add_argument("--maxiter", type=int, default=15)
     ap.add_argument("--save", action="store_true")
+    ap.add_argument("--record", default=None,
+                    help="start from this record (a file) instead of the stored one")
     a = ap.parse_args()
-    rec = store.load(a.case)
-    pb = make_problem(a.case)
+    stored_m_f = store.load(a.case)["m_f_kg"]
+    rec = json.load(open(a.record)) if a.record else store.load(a.case)
+    # a GTO record carries its own mode (omega fixed or in chi)
+    pb = gto_problem(rec) if rec["departure"]["type"] == "gto" else make_problem(a.case)
     m0 = pb.spacecraft.m0_kg
     chi = np.array([rec["chi"][n] for n in pb.chi_names], float) \
         if isinstance(rec["chi"], dict) else np.array(rec["chi"], float)
@@ -58,8 +65,11 @@ def main():
                nfev=o.nfev, nit=o.nit, message=o.message, nlp_s=time.perf_counter() - t)
     print(f"NLP: {o.res.m_f * m0:.6f} kg ({out['gain_kg']:+.6f}), {o.nfev} evaluations, "
           f"{out['nlp_s']:.1f} s", flush=True)
-    if a.save and o.res.m_f * m0 > rec["m_f_kg"] + 1e-9:
-        new = store.build_record(pb, o.chi, o.res, extra=dict(
+    if a.save and o.res.m_f * m0 > max(rec["m_f_kg"], stored_m_f) + 1e-9:
+        chi_f = ev.wrap(o.chi)       # a phase the NLP took across its bound, stored inside
+        kept = {k: rec[k] for k in ("continuation", "previous") if k in rec}
+        new = store.build_record(pb, chi_f, o.res, extra=dict(
+            samples=samples(pb, ev.leg, chi_f, o.res), **kept,
             costate_gradient_per_chi=list(map(float, g / ((pb.upper() - pb.lower()) * m0))),
             gradient_scaled_kg=list(map(float, g)),
             pipeline=dict(rec.get("pipeline", {}), resumed=dict(

@@ -171,7 +171,7 @@ def test_gto_case_is_requestable_and_a_tiny_budget_ends_with_a_verified_record_o
     evaluators; the run ends with a record that re-propagates (spiral included) or with the
     reason it did not converge."""
     resp = graph.request("search.population=5", "search.generations=0", "search.candidates=1",
-                         problem="paper001-gto-l1halo")
+                         "search.restarts=0", problem="paper001-gto-l1halo")
     assert resp.accepted, resp.error
     st, res = graph.wait_result(resp.run_id, timeout=900)
     assert st.state == "done"

@@ -71,9 +71,11 @@ def catalogue_entries() -> list[dict]:
         # the rows are chi = (TOF, tau_s, tau_h, omega) with multiple-shooting energy legs
         dict(name=gto["name"], definition=gto, dynamics=CR3BP,
              # 16 x 4 rows found no row of utilisation <= 0.5 (both fuel starts failed);
-             # 24 x 8 did (docs/research-log/cr3bp-halo.md)
+             # 24 x 8 did (docs/research-log/cr3bp-halo.md). With omega in chi, seed 2's
+             # first DE had no flyable row; its second restart did (910.26 kg); seeds 1
+             # and 3 needed none
              search=dict(tangential_starts=[0.3, 0.5, 0.8], energy_starts=1, population=24,
-                         generations=8),
+                         generations=8, restarts=2),
              description="Paper 001 section 5.5.2, Tables 7-8: GTO (perigee 400 km, apogee "
                          "42 164 km) -> tangential spiral -> L1 halo (A_z 8000 km), 1000 kg, "
                          "0.5 N, 3000 s, TOF 10-35 d, tau_s 0-18.39 TU, omega in chi (paper: "

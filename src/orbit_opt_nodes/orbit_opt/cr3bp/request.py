@@ -41,9 +41,11 @@ class CR3BPSearchSettings(SearchSettings):
     """SLSQP iterations per round."""
     nlp_halvings: Annotated[Int, Field(ge=0, le=30)] = 6
     """Tracked-step halvings before a point counts as failed."""
-    restarts: Annotated[Int, Field(ge=0, le=100)] = 0
+    restarts: Annotated[Int, Field(ge=0, le=100)] = 2
     """DE restarts (new seed, solved rows kept as warm starts) while no candidate's route
-    converged."""
+    converged; they cost nothing when the first DE's candidates fly. Default 2: a user's
+    L1 -> L2 (south) halo and the GTO with omega in chi each had a seed whose first DE found
+    no flyable candidate (bench/generality.py, docs/results/paper001.md)."""
 
 
 @dataclass(config=SECTION)
