@@ -100,8 +100,8 @@ def test_costate_gradient_matches_tracked_differences_at_a_zero_kick(lifted):
     assert np.allclose(g[:3], g3, rtol=1e-6, atol=1e-12)
     # at dv0 = 0 the direction does not matter: exactly 0
     assert g[4] == 0.0 and g[5] == 0.0
-    # kg per m/s prograde: +4.2 at the step-(1) omega's optimum (902.37 kg), -0.16 at the
-    # omega-in-chi one; either way not flat
+    # kg per m/s prograde: +4.2 at the step-(1) omega's optimum (902.37 kg), +0.33 and -0.16
+    # at two omega-in-chi ones (910.26, 909.14 kg); never flat
     assert abs(g[3] * m0 / 1000.0) > 0.01
     p0 = ev.add(chi, r)
     fd, one_sided = np.zeros(6), set()
