@@ -169,7 +169,7 @@ OMEGA_FD_STEP = 1e-7
 class GtoToHaloProblem(CurveToHaloChi):
     """Section 5.5.2: GTO -> tangential spiral -> fuel-optimal leg -> halo (module docstring).
 
-    chi (every method's `chi`: array (3,) or (6,), in chi_names order) = (tof [TU], tau_s [TU],
+    chi (every method's `chi`: array (3,) to (7,), in chi_names order) = (tof [TU], tau_s [TU],
     tau_h [TU]) [+ (dv0_km_s [km/s], alpha0 [rad], delta0 [rad]) with dv0_in_chi].
 
     Parameters
@@ -396,7 +396,7 @@ class GtoToHaloProblem(CurveToHaloChi):
 
         Parameters
         ----------
-        chi : array (3,) or (6,)
+        chi : array (3,) to (7,)
             The point (class docstring); only chi[3:6] is read (the kick-in-chi mode).
 
         Returns
@@ -477,7 +477,7 @@ class GtoToHaloProblem(CurveToHaloChi):
 
         Parameters
         ----------
-        chi : array (3,) or (6,)
+        chi : array (3,) to (7,)
             The point (class docstring); its kick, if in chi, is added at the perigee.
 
         Returns
@@ -540,9 +540,9 @@ class GtoToHaloProblem(CurveToHaloChi):
 
         Returns
         -------
-        array (3,) or (6,)
+        array (3,) to (7,)
             [TOF [TU], tau_s [TU], tau_h [TU]]; with the kick in chi + [dv0 lower [km/s],
-            -pi, -pi/2].
+            -pi, -pi/2]; with omega in chi + [omega_bounds lower [rad]].
         """
         b = super().lower()
         if self.chi_kick:
@@ -552,7 +552,8 @@ class GtoToHaloProblem(CurveToHaloChi):
         return b
 
     def upper(self):
-        """Upper bounds of chi, as `lower`; the kick's (in chi): dv0 upper [km/s], pi, pi/2."""
+        """Upper bounds of chi, as `lower`; the kick's (in chi): dv0 upper [km/s], pi, pi/2;
+        omega's (in chi): omega_bounds upper [rad]."""
         b = super().upper()
         if self.chi_kick:
             b = np.r_[b, self.dv0_bounds_km_s[1], math.pi, math.pi / 2]
@@ -587,7 +588,7 @@ class GtoToHaloProblem(CurveToHaloChi):
 
         Parameters
         ----------
-        chi : array (3,) or (6,)
+        chi : array (3,) to (7,)
             The point (class docstring).
 
         Returns
@@ -606,11 +607,12 @@ class GtoToHaloProblem(CurveToHaloChi):
     def boundary_jacobian(self, chi):
         """(dx0/dchi (7, n), dxf/dchi (6, n), dtof/dchi (n,)); with the kick in chi, the kick
         columns (per km/s, rad, rad) by central differences of the spiral propagation
-        (KICK_FD_STEPS), their mass row 0.
+        (KICK_FD_STEPS), their mass row 0; with omega in chi, its column (per rad) the same way
+        (OMEGA_FD_STEP), mass row 0.
 
         Parameters
         ----------
-        chi : array (3,) or (6,)
+        chi : array (3,) to (7,)
             The point (class docstring); n = len(chi).
 
         Returns
@@ -650,7 +652,7 @@ class GtoToHaloProblem(CurveToHaloChi):
 
         Parameters
         ----------
-        chi : array (3,) or (6,)
+        chi : array (3,) to (7,)
             The point (class docstring); its kick, if in chi, goes in the entry.
 
         Returns
@@ -716,7 +718,7 @@ class GtoToHaloProblem(CurveToHaloChi):
 
         Parameters
         ----------
-        chi : array (3,) or (6,)
+        chi : array (3,) to (7,)
             The point (class docstring); chi[1] = tau_s is the spiral's duration.
 
         Returns
