@@ -147,14 +147,15 @@ def print_bounds(names):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", choices=list(PROBLEMS), default=None)
+    ap.add_argument("--only", choices=list(PROBLEMS), action="append", default=[],
+                    help="a problem to run (repeatable); default: all")
     ap.add_argument("--seeds", type=int, default=8, help="multistart seeds 2..N")
     ap.add_argument("--wide", action="store_true", help="also the default seed, population x2")
     ap.add_argument("--processes", type=int, default=1, help="runs in parallel (fork pool)")
     ap.add_argument("--quick", action="store_true", help="smoke test: tiny search, seeds 1-2")
     ap.add_argument("--bounds", action="store_true", help="print each chi box and exit")
     args = ap.parse_args()
-    names = [args.only] if args.only else list(PROBLEMS)
+    names = args.only or list(PROBLEMS)
     if args.bounds:
         print_bounds(names)
         return 0

@@ -291,10 +291,18 @@ def test_bad_kick_bounds_are_rejected_naming_the_field(graph, value):
 def test_gto_kick_bounds_through_define_problem(graph, value, ok):
     """The GTO case's optional perigee kick (sections 5.4.1-5.4.2) through DefineProblem:
     accepted bounds define the problem (validate only: its step 1 is not run here), bad
-    ones are rejected naming definition.dv0_bounds_km_s."""
+    ones are rejected naming definition.dv0_bounds_km_s. The kick searched by step 1 fixes
+    omega, so omega leaves chi here; with omega in chi a searched kick is refused, naming
+    definition.omega_in_chi."""
     d = catalogue.builtin("paper001-gto-l1halo").to_dict()
     d["name"] = d["definition"]["name"] = "user-gto-kick"
     d["definition"]["dv0_bounds_km_s"] = value
+    if ok:
+        m = M.TransferProblem(name=d["name"], dynamics="cr3bp", definition_json=json.dumps(d))
+        r = graph.call(S.DefineProblem, "/orbit_opt/define_problem",
+                       S.DefineProblem.Request(problem=m, validate_only=True))
+        assert not r.ok and "definition.omega_in_chi" in r.error, r.error
+    d["definition"]["omega_in_chi"] = False
     m = M.TransferProblem(name=d["name"], dynamics="cr3bp", definition_json=json.dumps(d))
     r = graph.call(S.DefineProblem, "/orbit_opt/define_problem",
                    S.DefineProblem.Request(problem=m, validate_only=True))

@@ -9,8 +9,9 @@
    already solved as a warm start (the ROUTES entry's `warm` columns), so a row still
    depends on its input alone. The paper used an external tool here; this needs no
    hand-given guess.
-2. The `search.candidates` best distinct rows go to the evaluators as jobs (job kind of the
-   dynamics): energy -> smoothing continuation (eq. 30) -> exact bang-bang with
+2. `search.candidates` rows go to the evaluators as jobs (job kind of the dynamics): the
+   population's best, then the best rows of other basins among every row the DE evaluated
+   (at least BASIN_DIST apart), then the population's next distinct rows (_spread): energy -> smoothing continuation (eq. 30) -> exact bang-bang with
    event-located switches -> the NLP over chi maximising m_f with costate gradients, each
    stage published as progress.
 3. Each job's record is re-propagated here by the dynamics' independent check; the best
@@ -29,6 +30,10 @@ from orbit_opt.search.de import DifferentialEvolution
 from orbit_opt.strategies.base import Cancelled, Outcome, Pipeline
 
 FAILED_COST = 1.0   # any converged row costs -m_f < 0
+
+# bound-normalised Euclidean distance between candidates of different basins (a quarter of
+# a unit box's side)
+BASIN_DIST = 0.25
 
 WARM_CHUNK = 8      # rows per evaluate call when rows carry warm starts (the audit re-checks
                     # up to 3 rows of each call: bigger chunks cost less of it)
@@ -106,6 +111,7 @@ class MultiStepStrategy:
         gen_no = {"g": 0}
         solved = []        # (scaled chi, warm values) of converged rows, in evaluation order
         outputs = {}       # row bytes -> its outputs
+        archive = []       # (rows, costs) of every batch of the current DE
 
         def with_warm(rows):
             if not rt.warm:
@@ -137,8 +143,11 @@ class MultiStepStrategy:
                     raise Cancelled()
             out = np.vstack(outs)
             if rt.costs is not None:
-                return rt.costs(self.problem, out)
-            return np.where(out[:, 1] > 0.5, -out[:, 0], FAILED_COST)
+                costs = rt.costs(self.problem, out)
+            else:
+                costs = np.where(out[:, 1] > 0.5, -out[:, 0], FAILED_COST)
+            archive.append((np.asarray(rows, float), np.asarray(costs, float)))
+            return costs
 
         # restarts: a DE from a new seed while no candidate's route converged; the rows
         # solved so far stay as warm starts. Circular -> L1 halo: the first DE of seeds 3,
@@ -151,6 +160,7 @@ class MultiStepStrategy:
         partial = []       # checked records of routes that stopped short of bang-bang
         names = rt.chi_names(self.problem)
         for k in range(restarts + 1):
+            archive.clear()
             de = DifferentialEvolution(lo, hi, population=s.population, f=s.f, cr=s.cr,
                                        max_generations=s.generations, tolerance=-np.inf,
                                        stagnation_window=max(1, s.generations + 1),
@@ -162,9 +172,10 @@ class MultiStepStrategy:
                     raise Cancelled()
             evaluations += de.evaluations
             generations += de.generation
-            cands = _distinct(gen.population, gen.costs, s.candidates, hi - lo)
+            cands = _spread(archive, gen.population, gen.costs, s.candidates, hi - lo)
             if cands:
-                ok = self._routes(pipe, gen, cands, outputs, names, n_cand, notes, partial)
+                ok = self._routes(pipe, _cost_of(archive), cands, outputs, names, n_cand, notes,
+                                  partial)
                 n_cand += len(cands)
             if ok or k == restarts:
                 break
@@ -195,7 +206,7 @@ class MultiStepStrategy:
                        evaluations=evaluations, generations=generations,
                        note="; ".join(notes), record=best.record)
 
-    def _routes(self, pipe, gen, cands, outputs, names, first, notes, partial) -> list:
+    def _routes(self, pipe, cost_of, cands, outputs, names, first, notes, partial) -> list:
         """The candidates' jobs (numbered from first + 1 on the progress topic and in the
         notes); returns the bang-bang results whose records pass the independent check, and
         appends to `partial` the checked records of routes that stopped before bang-bang."""
@@ -204,7 +215,7 @@ class MultiStepStrategy:
             o = outputs[np.asarray(c, float).tobytes()]
             pipe.progress("candidate", first + k + 1, {**dict(zip(names, map(float, c))),
                                                        "energy_m_f_kg": float(o[0]),
-                                                       "cost": float(gen.costs[_row(gen, c)])})
+                                                       "cost": cost_of[_key(c)]})
         payloads = cands if not rt.warm else [
             np.r_[c, outputs[np.asarray(c, float).tobytes()][2:2 + rt.warm]] for c in cands]
         # (every population row was evaluated by batch, so its outputs are there)
@@ -232,17 +243,43 @@ class MultiStepStrategy:
                 ok.append(r)
         return ok
 
-def _row(gen, c) -> int:
-    return int(np.argmin(np.max(np.abs(gen.population - c), axis=1)))
+def _key(row) -> bytes:
+    return np.asarray(row, float).tobytes()
 
-def _distinct(pop, costs, k, span, min_dist=0.05) -> list:
-    """The k best converged rows at least min_dist (bound-normalised) apart."""
-    out = []
+
+def _cost_of(archive) -> dict:
+    """Row bytes -> its DE cost, over the archive's batches."""
+    return {_key(r): float(c) for rows, costs in archive for r, c in zip(rows, costs)}
+
+def _distinct(pop, costs, k, span, min_dist=0.05, chosen=(), norm=np.inf) -> list:
+    """The k best converged rows at least min_dist (bound-normalised; norm: numpy's vector
+    norm order, default the largest component) apart and from the rows already `chosen`
+    (which are returned first)."""
+    out = [np.asarray(q, float) for q in chosen]
     for i in np.argsort(costs, kind="stable"):
+        if len(out) >= k:
+            break
         if costs[i] >= FAILED_COST:
             break
-        if all(np.max(np.abs(pop[i] - q) / span) > min_dist for q in out):
+        if all(np.linalg.norm((pop[i] - q) / span, ord=norm) > min_dist for q in out):
             out.append(pop[i].copy())
-        if len(out) == k:
-            break
     return out
+
+
+def _spread(archive, pop, costs, k, span) -> list:
+    """The route's candidates: the final population's best row, then the best rows of the
+    whole DE (every row evaluated) in other basins, at least BASIN_DIST apart; then, if the
+    archive holds no other basin, the population's next distinct rows (_distinct).
+
+    DE/best/1 pulls its population into one basin, and the cheap model may rank basins in
+    another order than the fuel-optimal m_f: on an Earth-Venus rendezvous of a user's
+    (bench/generality.py) the default DE's population sat at t0 9600-9652 while one of its
+    rows at t0 9528, TOF 450 d, ranked 5 kg lower by the energy model, led to a fuel optimum
+    3 kg higher (research/archive_basins.py)."""
+    first = _distinct(pop, costs, 1, span)
+    if not first or k == 1:
+        return first
+    rows = np.vstack([r for r, _ in archive])
+    cost = np.concatenate([c for _, c in archive])
+    spread = _distinct(rows, cost, k, span, min_dist=BASIN_DIST, chosen=first, norm=2)
+    return _distinct(pop, costs, k, span, chosen=spread)
