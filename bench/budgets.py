@@ -249,8 +249,8 @@ def main() -> int:
             if a.only and case not in a.only:
                 continue
             row = measure(cl, case, a.override, a.timeout)
-            row.update(evaluators=a.evaluators, overrides=a.override,
-                       mcap=None if record is None else os.path.join(record, f"{row['run_id']}.mcap"))
+            mcap = None if record is None else os.path.join(record, f"{row['run_id']}.mcap")
+            row.update(evaluators=a.evaluators, overrides=a.override, mcap=mcap)
             out[case] = row
             print(json.dumps(row), flush=True)
     finally:

@@ -44,11 +44,11 @@ def main():
     pipe.generation = lambda k, gen: final.update(pop=gen.population.copy())
     pipe.jobs = lambda kind, payloads, accept=None: [None] * len(payloads)    # the DE only
     multistep.MultiStepStrategy(pb).run(pipe)
-    R, O = np.array(rows), np.array(outs)
-    ok = O[:, 1] > 0.5
-    order = [i for i in np.argsort(-np.where(ok, O[:, 0], -np.inf)) if ok[i]]
-    top = [(R[i].round(2).tolist(), round(float(O[i, 0]), 3)) for i in order[:10]]
-    far = [(R[i].round(2).tolist(), round(float(O[i, 0]), 3)) for i in order
+    R, out = np.array(rows), np.array(outs)
+    ok = out[:, 1] > 0.5
+    order = [i for i in np.argsort(-np.where(ok, out[:, 0], -np.inf)) if ok[i]]
+    top = [(R[i].round(2).tolist(), round(float(out[i, 0]), 3)) for i in order[:10]]
+    far = [(R[i].round(2).tolist(), round(float(out[i, 0]), 3)) for i in order
            if R[i, 0] < a.far_t0][:5]
     print(json.dumps(dict(problem=a.problem, rows=len(R), top=top, far=far,
                           final_t0=[float(final["pop"][:, 0].min()),

@@ -13,7 +13,8 @@ along the synodic velocity) first reaches the arrival halo's Jacobi energy E_J =
 the propellant that time burns.
 omega: not the paper's method (section 5.4.2 fixes omega after step 1): the GTO orientation
 omega becomes a fourth chi variable, within +-half rad of the stored omega; d x0 / d omega by
-central differences of the spiral (step 1e-7 rad); then the pipeline's trust-box NLP
+central differences of the spiral (step 1e-7 rad; GtoToHaloProblem's omega_in_chi mode with
+omega_bounds of that box); then the pipeline's trust-box NLP
 (optimise_tr, radius 0.005, maxiter 15).
 
 Last line: one JSON object.
@@ -26,49 +27,13 @@ import time
 import numpy as np
 
 from orbit_opt.cr3bp import spiral, store
-from orbit_opt.cr3bp.gto import GtoToHaloProblem, kicked_x0
 from orbit_opt.cr3bp.nlp import ChiEvaluator, optimise_tr
-from orbit_opt.cr3bp.resume import gto_problem as problem_of, unknowns as z_of
-
-OMEGA_FD = 1e-7
-
-
-@dataclasses.dataclass(frozen=True)
-class OmegaInChi(GtoToHaloProblem):
-    """chi = (TOF, tau_s, tau_h, omega); omega in [omega_c - half, omega_c + half]."""
-    omega_half: float = 0.3
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "chi_names", ("tof", "tau_s", "tau_h", "omega"))
-
-    def lower(self):
-        return np.r_[super().lower(), self.omega - self.omega_half]
-
-    def upper(self):
-        return np.r_[super().upper(), self.omega + self.omega_half]
-
-    def _x0(self, tau_s, omega):
-        # the kick-in-chi mode's cached spiral end, with no kick and omega given
-        return kicked_x0(self.rp_lu, self.ra_lu, float(omega), self.constants.mu, self.T,
-                          self.c, (0.0, 0.0, 0.0), float(tau_s)).copy()
-
-    def boundary(self, chi):
-        return self._x0(chi[1], chi[3]), self.halo2.state(float(chi[2])), float(chi[0])
-
-    def boundary_jacobian(self, chi):
-        d0, df, dt = np.zeros((7, 4)), np.zeros((6, 4)), np.zeros(4)
-        d0[:, 1] = spiral.rhs(self._x0(chi[1], chi[3]), self.constants.mu, self.T, self.c)
-        d0[:6, 3] = (self._x0(chi[1], chi[3] + OMEGA_FD)[:6] -
-                     self._x0(chi[1], chi[3] - OMEGA_FD)[:6]) / (2 * OMEGA_FD)
-        df[:, 2] = self.halo2.state_rate(float(chi[2]))
-        dt[0] = 1.0
-        return d0, df, dt
+from orbit_opt.cr3bp.resume import gto_problem, unknowns as z_of
 
 
 def stored():
     rec = store.load("gto-l1halo")
-    base = problem_of(rec)
+    base = gto_problem(rec, fixed_omega=True)   # chi = (TOF, tau_s, tau_h) at its omega
     chi = np.array([rec["chi"][k] for k in base.chi_names], float)
     return rec, base, chi
 
@@ -119,10 +84,12 @@ def spiral_energy(a):
 
 def omega(a):
     rec, base, chi3 = stored()
-    pb = OmegaInChi(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)
-                       if f.init}, omega_half=a.half)
+    # the product's omega-in-chi mode, in a box of +-half around the stored omega
+    om = base.omega
+    pb = dataclasses.replace(base, omega=None, omega_in_chi=True,
+                             omega_bounds=(om - a.half, om + a.half))
     m0 = pb.spacecraft.m0_kg
-    chi = np.r_[chi3, pb.omega]
+    chi = np.r_[chi3, om]
     t0 = time.perf_counter()
     ev = ChiEvaluator(pb, leg=pb.leg_solver())
     r = ev.leg.bang_bang(*pb.boundary(chi), z_of(rec))

@@ -27,6 +27,7 @@ from pydantic.dataclasses import dataclass
 from orbit_opt.constants import G0_M_S2
 from orbit_opt.cr3bp.gto import (
     GEO_RADIUS_KM,
+    OMEGA_BOUNDS,
     TAU_MAX_TABLE7,
     Energy,
     GivenKick,
@@ -178,7 +179,7 @@ class GtoToHaloDefinition:
     """The GTO orientation omega [rad] in chi (its last component), chosen by the global
     stage and the NLP for the spiral actually flown; false: fixed by step (1) or given as
     departure.omega (which then must be null). The paper fixes it after step (1)."""
-    omega_bounds: Box = (0.0, 2.0 * math.pi)
+    omega_bounds: Box = OMEGA_BOUNDS
     """Bounds of omega [rad] with omega_in_chi; spanning 2 pi, omega is periodic."""
 
 
@@ -333,7 +334,7 @@ def optional_definition_keys(d: dict) -> dict:
     if d.get("type") == "gto_to_halo":
         out["dv0_in_chi"] = False
         out["omega_in_chi"] = False
-        out["omega_bounds"] = [0.0, 2.0 * math.pi]
+        out["omega_bounds"] = list(OMEGA_BOUNDS)
     out.update(derived_values(d))
     return out
 
@@ -380,7 +381,7 @@ def to_definition(p) -> dict:
         if "dv0_kick" in kf:
             dep["dv0_kick"] = kf.pop("dv0_kick")
         kf.update(p.omega_fields())   # {} with omega fixed; default bounds left out
-        if kf.get("omega_bounds") == [0.0, 2.0 * math.pi]:
+        if kf.get("omega_bounds") == list(OMEGA_BOUNDS):
             del kf["omega_bounds"]
         return dict(type="gto_to_halo", name=p.name, spacecraft=_sc_dict(p.spacecraft),
                     departure=dep, arrival=_halo_dict(p.arrival), tof_days=list(p.tof_days),

@@ -87,6 +87,7 @@ GivenKick = tuple[KickSpeed, Annotated[Finite, Field(ge=-math.pi, le=math.pi)],
                   Annotated[Finite, Field(ge=-math.pi / 2, le=math.pi / 2)]]
 
 GEO_RADIUS_KM = 42164.0
+OMEGA_BOUNDS = (0.0, 2.0 * math.pi)     # omega's default bounds in chi [rad]: one period
 TAU_MAX_TABLE7 = 18.39
 
 
@@ -156,6 +157,11 @@ def kicked_x0(rp_lu, ra_lu, omega, mu, T, c, kick_vu, tau_s):
     if tau_s == 0.0:
         return np.concatenate([s0, [1.0]])
     return spiral.end_state(s0, tau_s, mu, T, c)
+
+
+def _flag(name: str, value) -> bool:
+    """A true/false field (numpy's bool too, as dataclasses.replace may pass it)."""
+    return bool(value) if isinstance(value, np.bool_) else checked(name, Bool, value)
 
 
 KICK_FD_STEPS = (1e-8, 1e-6, 1e-6)      # central-difference steps: dv0 [L/TU], alpha0, delta0
@@ -245,7 +251,7 @@ class GtoToHaloProblem(CurveToHaloChi):
     dv0_kick: tuple | None = None       # (dv0_km_s, alpha0, delta0) given; None: searched
     dv0_in_chi: bool = False            # the kick in chi, optimised by the NLP (kick on only)
     omega_in_chi: bool = False          # omega in chi (last), no step (1)
-    omega_bounds: tuple = (0.0, 2.0 * math.pi)   # rad, with omega_in_chi
+    omega_bounds: tuple = OMEGA_BOUNDS  # rad, with omega_in_chi
     chi_names: tuple = field(default=("tof", "tau_s", "tau_h"), init=False)
     derived: tuple = field(default=(), init=False, compare=False, repr=False)
 
@@ -278,10 +284,7 @@ class GtoToHaloProblem(CurveToHaloChi):
                            checked("dv0_bounds_km_s", KickBounds, self.dv0_bounds_km_s))
         if self.dv0_kick is not None:
             object.__setattr__(self, "dv0_kick", self._check_kick(self.dv0_kick))
-        in_chi = self.dv0_in_chi
-        in_chi = bool(in_chi) if isinstance(in_chi, np.bool_) else checked("dv0_in_chi", Bool,
-                                                                           in_chi)
-        object.__setattr__(self, "dv0_in_chi", in_chi)
+        object.__setattr__(self, "dv0_in_chi", _flag("dv0_in_chi", self.dv0_in_chi))
         if self.dv0_in_chi:
             if not self.kick:
                 raise field_error(("dv0_in_chi",), "needs the kick switched on "
@@ -295,8 +298,7 @@ class GtoToHaloProblem(CurveToHaloChi):
         self._check_omega_in_chi()
 
     def _check_omega_in_chi(self):
-        on = self.omega_in_chi
-        on = bool(on) if isinstance(on, np.bool_) else checked("omega_in_chi", Bool, on)
+        on = _flag("omega_in_chi", self.omega_in_chi)
         object.__setattr__(self, "omega_in_chi", on)
         object.__setattr__(self, "omega_bounds", checked("omega_bounds", Box, self.omega_bounds))
         if not on:

@@ -11,9 +11,10 @@
    hand-given guess.
 2. `search.candidates` rows go to the evaluators as jobs (job kind of the dynamics): the
    population's best, then the best rows of other basins among every row the DE evaluated
-   (at least BASIN_DIST apart), then the population's next distinct rows (_spread): energy -> smoothing continuation (eq. 30) -> exact bang-bang with
-   event-located switches -> the NLP over chi maximising m_f with costate gradients, each
-   stage published as progress.
+   (at least BASIN_DIST apart), then the population's next distinct rows (_spread):
+   energy -> smoothing continuation (eq. 30) -> exact bang-bang with event-located switches
+   -> the NLP over chi maximising m_f with costate gradients, each stage published as
+   progress.
 3. Each job's record is re-propagated here by the dynamics' independent check; the best
    checked bang-bang optimum is the result, in the stored-solution format.
 
@@ -135,7 +136,7 @@ class MultiStepStrategy:
                 part = rows[a:a + step]
                 out = pipe.evaluate(rt.row_kind, with_warm(part), generation=gen_no["g"])
                 for r, o in zip(part, out):
-                    outputs[np.asarray(r, float).tobytes()] = o
+                    outputs[_key(r)] = o
                     if rt.warm and o[1] > 0.5:
                         solved.append(((r - lo) / (hi - lo), o[2:2 + rt.warm]))
                 outs.append(out)
@@ -212,12 +213,12 @@ class MultiStepStrategy:
         appends to `partial` the checked records of routes that stopped before bang-bang."""
         rt = self.route
         for k, c in enumerate(cands):
-            o = outputs[np.asarray(c, float).tobytes()]
+            o = outputs[_key(c)]
             pipe.progress("candidate", first + k + 1, {**dict(zip(names, map(float, c))),
                                                        "energy_m_f_kg": float(o[0]),
                                                        "cost": cost_of[_key(c)]})
         payloads = cands if not rt.warm else [
-            np.r_[c, outputs[np.asarray(c, float).tobytes()][2:2 + rt.warm]] for c in cands]
+            np.r_[c, outputs[_key(c)][2:2 + rt.warm]] for c in cands]
         # (every population row was evaluated by batch, so its outputs are there)
         pipe.state("refining")
         results = pipe.jobs(rt.job_kind, payloads)
@@ -244,12 +245,14 @@ class MultiStepStrategy:
         return ok
 
 def _key(row) -> bytes:
+    """A row's identity: its float64 bytes (outputs and costs are looked up by it)."""
     return np.asarray(row, float).tobytes()
 
 
 def _cost_of(archive) -> dict:
     """Row bytes -> its DE cost, over the archive's batches."""
     return {_key(r): float(c) for rows, costs in archive for r, c in zip(rows, costs)}
+
 
 def _distinct(pop, costs, k, span, min_dist=0.05, chosen=(), norm=np.inf) -> list:
     """The k best converged rows at least min_dist (bound-normalised; norm: numpy's vector
