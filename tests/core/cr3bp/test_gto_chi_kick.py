@@ -100,8 +100,8 @@ def test_costate_gradient_matches_tracked_differences_at_a_zero_kick(lifted):
     assert np.allclose(g[:3], g3, rtol=1e-6, atol=1e-12)
     # at dv0 = 0 the direction does not matter: exactly 0
     assert g[4] == 0.0 and g[5] == 0.0
-    # kg per m/s prograde: +4.2 at the step-(1) omega's optimum (902.37 kg), +0.33 and -0.16
-    # at two omega-in-chi ones (910.26, 909.14 kg); never flat
+    # kg per m/s prograde: +4.2 at the step-(1) omega's optimum (902.37 kg), +0.33, +0.34
+    # and -0.16 at omega-in-chi ones (910.26, 910.39, 909.14 kg); never flat
     assert abs(g[3] * m0 / 1000.0) > 0.01
     p0 = ev.add(chi, r)
     fd, one_sided = np.zeros(6), set()
@@ -129,12 +129,13 @@ def test_costate_gradient_matches_tracked_differences_at_a_zero_kick(lifted):
 
 @pytest.fixture(scope="module")
 def optimised(lifted):
-    """A short NLP from a 2 m/s kick along the side the gradient disfavours (tracked there):
-    it must move the kick back toward the better side."""
+    """A short NLP from a 1 m/s kick along the side the gradient disfavours (tracked there;
+    2 m/s does not track from the stored 910.39 kg point): it must move the kick back toward
+    the better side."""
     rec, base, pk, chi, r = lifted
     ev = ChiEvaluator(pk, leg=pk.leg_solver())
     g = ev.costate_gradient(chi, r)
-    worse = np.r_[chi[:3], 2e-3, 0.0 if g[3] < 0 else math.pi, 0.0]
+    worse = np.r_[chi[:3], 1e-3, 0.0 if g[3] < 0 else math.pi, 0.0]
     p0 = ev.add(chi, r)
     rw = ev.track(worse, p0)
     assert rw.converged
@@ -161,8 +162,9 @@ def test_its_record_passes_the_checks(optimised):
     assert out["problem"]["dv0_in_chi"] is True
     assert check_record(out) == []
     check_stored(out)
-    # the checker sees a wrong kick magnitude
-    bad = dict(out, departure=dict(dep, dv0_km_s=dep["dv0_km_s"] * 1.01))
+    # the checker sees a wrong kick magnitude (1 m/s more: the NLP may have taken the kick
+    # to its 0 bound, where a relative change is none)
+    bad = dict(out, departure=dict(dep, dv0_km_s=dep["dv0_km_s"] + 1e-3))
     assert check_record(bad)
 
 

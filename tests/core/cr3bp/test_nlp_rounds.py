@@ -28,7 +28,7 @@ def _run(monkeypatch, script, **kw):
     """script: (move in scaled chi, gain, nit, success) per round."""
     calls = []
 
-    def fake(ev, cur, maxiter, ftol, max_step, halvings):
+    def fake(ev, cur, maxiter, ftol, max_step, halvings, **stall):
         move, gain, nit, ok = script[len(calls)]
         calls.append(cur.m_f)
         chi = cur.chi + np.array([move, 0.0])

@@ -189,7 +189,9 @@ def test_l1l2_costate_gradient_matches_differences(l1l2):
     r = ev.leg.bang_bang(x0, xf, tof, lam0)
     assert r.converged
     g = ev.costate_gradient(chi, r)
-    gf = ev.fd_gradient(chi, r, rel=1e-6)
+    # steps of 1e-7 of the box: the stored point lies within 1e-6 of an arc's birth (the NLP
+    # ends at such kinks), where a step of 1e-6 leaves the family on one side
+    gf = ev.fd_gradient(chi, r, rel=1e-7)
     assert np.allclose(g, gf, rtol=1e-4, atol=1e-7), (g, gf)
 
 

@@ -205,3 +205,99 @@ def test_nlp_budget_stop_skips_infeasible_points(monkeypatch):
     assert o.stopped == "budget" and o.value == 7.0 and o.payload == 3
     with pytest.raises(ValueError):
         maximise(quadratic(), [70.0, 0.9], list(zip(LO, HI)), SCALE, keep="best")
+
+
+def test_nlp_stall_rule_stops_a_creeping_search_with_its_best_point():
+    """A family that gains 1e-6 per point after its third: with a stall gain of 1e-4 the NLP
+    stops after stall_evaluations such points, returning the best one; without the rule it
+    runs on."""
+    values = iter([1.0, 2.0, 3.0] + [3.0 + 1e-6 * k for k in range(1, 200)])
+
+    def evaluate(chi):
+        return Evaluation(True, next(values), np.array([1.0, 0.0]), float(chi[0]))
+
+    o = maximise(evaluate, [10.0, 0.5], list(zip(LO, HI)), SCALE, stall_gain=1e-4,
+                 stall_evaluations=3)
+    assert o.stopped == "stalled" and o.from_best and o.nit == -1
+    assert o.evaluations == 6 and o.value == pytest.approx(3.0 + 3e-6)
+    # failed points count as points without a gain: 2 failures between gains do not stop
+    # it, 3 in a row do
+    seq = iter([1.0, None, None, 2.0, None, 3.0, None, None, None, 4.0] + [4.0] * 50)
+
+    def failing(chi):
+        v = next(seq)
+        return Evaluation(False) if v is None else Evaluation(True, v, np.array([1.0, 0.0]))
+
+    o = maximise(failing, [10.0, 0.5], list(zip(LO, HI)), SCALE, stall_gain=1e-4,
+                 stall_evaluations=3)
+    assert o.stopped == "stalled" and o.value == 3.0 and o.evaluations == 9
+    # off: the same creeping family runs to SLSQP's end
+    values = iter([1.0, 2.0, 3.0] + [3.0 + 1e-6 * k for k in range(1, 200)])
+    o = maximise(evaluate, [10.0, 0.5], list(zip(LO, HI)), SCALE, maxiter=5)
+    assert o.stopped != "stalled" and o.evaluations > 6
+
+
+class _Round:
+    def __init__(self, chi, value, stopped):
+        self.chi, self.value, self.stopped = np.asarray(chi, float), value, stopped
+        self.nfev, self.nit, self.history, self.success = 4, 3, [(chi, value)] * 4, False
+
+
+def test_recentred_restarts_a_stalled_round_while_it_gains():
+    """A stalled round inside its box starts a new round while it gained at least min_gain;
+    the first stalled round that gains less ends the run."""
+    gains = iter([0.5, 0.2, 1e-8, 0.3])
+    starts = []
+
+    def run_round(cur, radius):
+        starts.append(cur.value)
+        return _Round(cur.chi + 0.001, cur.value + next(gains), "stalled")
+
+    r = family_nlp.recentred(run_round, _Round([0.5, 0.5], 0.0, None), scaled=lambda c: c,
+                             periodic=np.zeros(2, bool), radius=0.01, rounds=10, maxiter=15,
+                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
+                             min_gain=1e-6, limit_gain=None)
+    assert len(starts) == 3 and r.value == pytest.approx(0.7 + 1e-8)
+    assert r.nfev == 12
+    # a round that converged inside its box (not stalled) ends the run at once
+    starts.clear()
+    gains = iter([0.5, 0.2])
+    r = family_nlp.recentred(lambda cur, rad: (starts.append(cur.value),
+                                          _Round(cur.chi + 0.001, cur.value + next(gains),
+                                                 None))[1],
+                             _Round([0.5, 0.5], 0.0, None), scaled=lambda c: c,
+                             periodic=np.zeros(2, bool), radius=0.01, rounds=10, maxiter=15,
+                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
+                             min_gain=1e-6, limit_gain=None)
+    assert len(starts) == 1
+
+
+def test_recentred_box_grows_on_its_edge_and_shrinks_on_a_stall():
+    """A 1-d toy whose round goes to its box edge while chi < 0.1, and stalls (no gain) when
+    its box is wider than 0.004: the box doubles up to max_radius, then a stall halves it and
+    the run goes on; at min_radius a stall without gain ends it."""
+    radii = []
+
+    def run_round(cur, radius):
+        radii.append(radius)
+        x = float(cur.chi[0])
+        if radius > 0.004 + 1e-12 or x >= 0.1:
+            return _Round([x], cur.value, "stalled")
+        return _Round([x + radius], cur.value + radius, None)
+
+    r = family_nlp.recentred(run_round, _Round([0.0], 0.0, None), scaled=lambda c: c,
+                             periodic=np.zeros(1, bool), radius=0.001, rounds=100, maxiter=15,
+                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
+                             min_gain=1e-9, limit_gain=None, max_radius=0.008,
+                             min_radius=0.0005)
+    assert radii[:4] == pytest.approx([0.001, 0.002, 0.004, 0.008])
+    assert radii[4] == pytest.approx(0.004)          # the stall halved it
+    assert r.chi[0] >= 0.1 and radii[-1] == pytest.approx(0.0005)
+    assert r.rounds == len(radii)
+    # fixed box (no max/min radius): every round at the first radius, a stall ends the run
+    radii.clear()
+    r = family_nlp.recentred(run_round, _Round([0.0], 0.0, None), scaled=lambda c: c,
+                             periodic=np.zeros(1, bool), radius=0.001, rounds=200, maxiter=15,
+                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
+                             min_gain=1e-9, limit_gain=None)
+    assert set(radii) == {0.001} and r.chi[0] >= 0.1

@@ -159,7 +159,12 @@ def test_csv_columns_mass_throttle_and_thrust(case):
     m0, m_f, t_max = _spacecraft(rec)
     assert m[0] == pytest.approx(m0, abs=1e-9)
     assert m[-1] == pytest.approx(m_f, abs=1e-6)
-    assert np.all(np.diff(m) <= 1e-9)
+    step, same = np.diff(m), np.diff(seg) == 0
+    assert np.all(step[same] <= 1e-9)
+    # across a shooting node, each segment re-propagated from its own start: the joins hold
+    # to 1e-8 of the state (the independent check's node tolerance; 6e-8 kg measured on the
+    # GTO's 910.39 kg record)
+    assert np.all(step[~same] <= 1e-8 * m0)
     # throttle is 0 or 1, |thrust| = throttle T_max, and the mass flows only when it is 1
     assert set(np.unique(u)) == {0.0, 1.0}
     assert np.allclose(np.linalg.norm(thrust, axis=1), u * t_max, rtol=1e-9, atol=1e-9)

@@ -366,6 +366,10 @@ class NlpResult:
         Wall time [s].
     history : list, optional
         (chi, m_f) of the converged evaluations.
+    stopped : str or None, optional
+        family_nlp.FamilyOptimum.stopped of the (last) round.
+    rounds : int, optional
+        Rounds run (optimise_tr; 1 for optimise).
     """
     chi: np.ndarray
     res: LegResult
@@ -376,10 +380,13 @@ class NlpResult:
     message: str
     wall_s: float
     history: list = field(default_factory=list)
+    stopped: str | None = None
+    rounds: int = 1
 
 
 def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e-12,
-             max_step: float | None = None, halvings: int = 6) -> NlpResult:
+             max_step: float | None = None, halvings: int = 6,
+             stall_gain: float | None = None, stall_evaluations: int = 4) -> NlpResult:
     """Maximise m_f over chi in the problem's box from a converged point (SLSQP in chi
     scaled to [0, 1]; a failed evaluation returns a large cost so the line search backs
     off). max_step: optional box around the start (scaled units) for the whole run;
@@ -402,6 +409,8 @@ def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e
         Trust-box half-width, scaled chi.
     halvings : int, optional
         Tracking halvings before a point counts as failed.
+    stall_gain, stall_evaluations : optional
+        family_nlp.maximise's stall rule (gain in m0 units; None: off).
 
     Returns
     -------
@@ -426,17 +435,20 @@ def optimise(ev: ChiEvaluator, start: Point, maxiter: int = 60, ftol: float = 1e
                  trust_radius=max_step, maxiter=maxiter, ftol=ftol, failed_cost=1e3,
                  key_decimals=14, t_start=t0, best0=(start.chi, Evaluation(True, start.m_f,
                                                                           None, start.res)),
-                 keep="if_not_worse", clip_final=True)
+                 keep="if_not_worse", clip_final=True, stall_gain=stall_gain,
+                 stall_evaluations=stall_evaluations)
     chi, r = o.chi, o.payload
     hist = [(c, v) for c, v, ok in o.history if ok]
     return NlpResult(chi, r, ev.gradient(chi, r), o.nit, o.evaluations, o.success, o.message,
-                     time.perf_counter() - t0, hist)
+                     time.perf_counter() - t0, hist, o.stopped)
 
 
 def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: int = 8,
                 maxiter: int = 25, ftol: float = 1e-12, min_gain: float = 1e-9,
                 halvings: int = 6, stop_failed: float | None = None,
-                limit_gain: float | None = 1e-4) -> NlpResult:
+                limit_gain: float | None = 1e-4, stall_gain: float | None = None,
+                stall_evaluations: int = 4, max_radius: float | None = None,
+                min_radius: float | None = None) -> NlpResult:
     """SLSQP in a box of half-width `radius` (scaled chi) around the current point,
     re-centred while the result sits on the box edge: keeps every tracked step short (the
     extremal families are strongly nonlinear in chi: a 1 % step leaves a predictor
@@ -469,6 +481,11 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
         Fraction of failed evaluations that stops.
     limit_gain : float or None, optional
         Gain [m0 units] that continues after a round stopped by its iteration limit.
+    stall_gain, stall_evaluations : optional
+        Each round's stall rule (as in `optimise`); a stalled round is re-centred while it
+        gained at least min_gain.
+    max_radius, min_radius : float, optional
+        The adaptive box's bounds (family_nlp.recentred; None: radius, a fixed box).
 
     Returns
     -------
@@ -477,11 +494,13 @@ def optimise_tr(ev: ChiEvaluator, start: Point, radius: float = 0.03, rounds: in
         run's.
     """
     t0 = time.perf_counter()
-    o = recentred(lambda cur: optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=radius,
-                                       halvings=halvings),
+    o = recentred(lambda cur, rad: optimise(ev, cur, maxiter=maxiter, ftol=ftol, max_step=rad,
+                                            halvings=halvings, stall_gain=stall_gain,
+                                            stall_evaluations=stall_evaluations),
                   start, scaled=ev._scaled, periodic=ev.periodic, radius=radius, rounds=rounds,
                   maxiter=maxiter, gain=lambda o, cur: o.res.m_f - cur.m_f,
                   next_start=lambda o: Point(np.array(o.chi), o.res), min_gain=min_gain,
-                  limit_gain=limit_gain, stop_failed=stop_failed)
+                  limit_gain=limit_gain, stop_failed=stop_failed, max_radius=max_radius,
+                  min_radius=min_radius)
     o.wall_s = time.perf_counter() - t0
     return o

@@ -34,13 +34,23 @@ class CR3BPSearchSettings(SearchSettings):
         max_length=20, json_schema_extra={"default": []})] = field(default_factory=list)
     """Extra energy starts, each k in (0, 1]: thrust k T_max along the velocity."""
     nlp_radius: Annotated[Finite, Field(gt=0, le=1)] = 0.005
-    """Half-width of the bang-bang NLP's trust box, in scaled chi."""
-    nlp_rounds: Annotated[Int, Field(ge=0, le=10000)] = 60
-    """Re-centred rounds of the bang-bang NLP."""
+    """Half-width of the bang-bang NLP's first trust box, in scaled chi."""
+    nlp_radius_factor: Annotated[Finite, Field(ge=1, le=100)] = 4.0
+    """How far the trust box adapts: it doubles after a round that ended on its edge, up to
+    nlp_radius times this, and halves after a round that stalled without gain, down to
+    nlp_radius over this, before the NLP ends (1: a fixed box)."""
+    nlp_rounds: Annotated[Int, Field(ge=0, le=10000)] = 200
+    """Most re-centred rounds of the bang-bang NLP (the stall rule usually ends it first)."""
     nlp_iterations: Annotated[Int, Field(ge=1, le=1000)] = 15
     """SLSQP iterations per round."""
     nlp_halvings: Annotated[Int, Field(ge=0, le=30)] = 6
     """Tracked-step halvings before a point counts as failed."""
+    nlp_stall_kg: Annotated[Finite, Field(ge=0, le=1000)] = 1e-4
+    """The NLP's stall rule: a round stops once nlp_stall_evaluations new points in a row
+    (failed ones too) have not raised its best m_f by this much [kg]; a round that gained
+    less than this ends the NLP (after the box has shrunk, nlp_radius_factor)."""
+    nlp_stall_evaluations: Annotated[Int, Field(ge=0, le=1000)] = 4
+    """New points in a row of the stall rule (0: no stall rule)."""
     restarts: Annotated[Int, Field(ge=0, le=100)] = 2
     """DE restarts (new seed, solved rows kept as warm starts) while no candidate's route
     converged; they cost nothing when the first DE's candidates fly. Default 2: a user's

@@ -237,10 +237,15 @@ def route_job(problem, params, on_progress) -> JobResult:
     ev.archive.append(start)
     t = time.perf_counter()
     if s.nlp_rounds > 0:
+        stall = s.nlp_stall_kg / m0 if s.nlp_stall_evaluations > 0 else None
         o = optimise_tr(ev, start, radius=s.nlp_radius, rounds=s.nlp_rounds,
-                        maxiter=s.nlp_iterations, halvings=s.nlp_halvings)
+                        maxiter=s.nlp_iterations, halvings=s.nlp_halvings,
+                        min_gain=1e-9 if stall is None else stall, stall_gain=stall,
+                        stall_evaluations=s.nlp_stall_evaluations,
+                        max_radius=s.nlp_radius * s.nlp_radius_factor,
+                        min_radius=s.nlp_radius / s.nlp_radius_factor)
         final = Point(o.chi, o.res) if o.res.converged and o.res.m_f >= bb.m_f else start
-        msg, nfev = o.message, o.nfev
+        msg, nfev = f"{o.message} ({o.rounds} of {s.nlp_rounds} rounds)", o.nfev
     else:
         final, msg, nfev = start, "no NLP (search.nlp_rounds = 0)", 0
     nlp_s = time.perf_counter() - t

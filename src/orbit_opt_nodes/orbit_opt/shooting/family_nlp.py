@@ -10,6 +10,10 @@ y * scale (offset None: chi = y * scale). Around it:
 - bounds on chi, components held fixed, an optional trust box of half-width trust_radius
   (in y) around the start, linear constraints a . chi <= b;
 - an optional wall budget: once it has run out, a new point stops the NLP (stop "budget");
+- an optional stall rule: once stall_evaluations new points in a row (failed ones too) have
+  not raised the best value by more than stall_gain, the NLP stops (stop "stalled"). Near a
+  family's edge SLSQP creeps: measured on the GTO -> L1 halo, its last 0.0001 kg cost 123 s
+  of failed and tracked points (docs/benchmarks.md);
 - the best converged feasible point seen (optionally seeded with the start) is returned when
   SLSQP stopped on a failed point or ran out of budget, and, with keep="if_not_worse", also
   when the final point is worse than it (keep="final": the final point whenever it converged).
@@ -76,7 +80,8 @@ class FamilyOptimum:
     success : bool
         SLSQP's success flag (False when stopped by the budget).
     stopped : str or None
-        None | "budget" | "off_family" (SLSQP ended on a failed point).
+        None | "budget" | "stalled" (the stall rule) | "off_family" (SLSQP ended on a failed
+        point).
     from_best : bool
         The returned point is the best seen, not SLSQP's final one.
     history : list, optional
@@ -91,7 +96,7 @@ class FamilyOptimum:
     wall_s: float
     message: str              # SLSQP's message
     success: bool             # SLSQP's success flag (False when stopped by the budget)
-    stopped: str | None       # None | "budget" | "off_family" (SLSQP ended on a failed point)
+    stopped: str | None       # None | "budget" | "stalled" | "off_family" (ended on a failed point)
     from_best: bool           # the returned point is the best seen, not SLSQP's final one
     history: list = field(default_factory=list)   # (chi, value, ok) per evaluation, in order
 
@@ -106,13 +111,18 @@ class _Budget(Exception):
     pass
 
 
+class _Stalled(Exception):
+    pass
+
+
 def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None,
              trust_radius: float | None = None, linear=(), maxiter: int = 40,
              ftol: float = 1e-9, failed_cost: float = 1e3, key_decimals: int | None = None,
              max_wall_s: float | None = None, t_start: float | None = None,
              best0: tuple | None = None, feasible: Callable | None = None,
              keep: str = "final", clip_final: bool = False,
-             feas_tol: float = 1e-9) -> FamilyOptimum:
+             feas_tol: float = 1e-9, stall_gain: float | None = None,
+             stall_evaluations: int = 4) -> FamilyOptimum:
     """SLSQP over chi maximising evaluate(chi).value.
 
     bounds: (lo, hi) per chi component; fixed: bool per component held at chi0; linear:
@@ -162,6 +172,10 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
         Evaluate SLSQP's final y clipped to the bounds.
     feas_tol : float, optional
         Tolerance of the default feasibility test, in chi units.
+    stall_gain : float, optional
+        The stall rule's gain, in value units (None: no stall rule).
+    stall_evaluations : int, optional
+        New points in a row (failed ones too) without that gain that stop the NLP.
 
     Returns
     -------
@@ -200,6 +214,8 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
     cache = {}
     history = []
     best = [None if best0 is None else (np.array(best0[0], float), best0[1])]
+    # the stall rule: the value last counted as a gain, and new points since
+    stall = [-math.inf if best0 is None else best0[1].value, 0]
 
     def point(y):
         key = tuple(np.round(y, key_decimals)) if key_decimals is not None \
@@ -217,6 +233,13 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
             else:
                 jac = np.zeros(n) if e.gradient is None else -e.gradient * scale
             cache[key] = (x, e, -e.value if e.ok else failed_cost, jac)
+            if stall_gain is not None:
+                if best[0] is not None and best[0][1].value > stall[0] + stall_gain:
+                    stall[:] = [best[0][1].value, 0]
+                else:
+                    stall[1] += 1
+                if stall[1] >= stall_evaluations:
+                    raise _Stalled()
         return cache[key]
 
     y0 = to_y(chi0)
@@ -253,6 +276,10 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
     except _Budget:
         stopped, nit, success = "budget", -1, False
         message = f"stopped: wall-time budget {max_wall_s:g} s"
+    except _Stalled:
+        stopped, nit, success = "stalled", -1, False
+        message = (f"stopped: {stall_evaluations} new points without a gain of "
+                   f"{stall_gain:g}")
     use_best = stopped is not None or (
         keep == "if_not_worse" and best[0] is not None and final[1].value < best[0][1].value)
     if use_best:
@@ -269,21 +296,27 @@ def maximise(evaluate: Callable, chi0, bounds, scale, *, offset=None, fixed=None
 def recentred(run_round: Callable, start, *, scaled: Callable, periodic, radius: float,
               rounds: int, maxiter: int, gain: Callable, next_start: Callable,
               min_gain: float = 1e-9, limit_gain: float | None = 1e-4,
-              stop_failed: float | None = None):
-    """The last round's result after up to `rounds` rounds of run_round(start) -> r (with
-    r.chi, r.nfev, r.nit, r.history, r.success), each in a box of half-width `radius` in
-    scaled chi (scaled(chi) in [0, 1]; `periodic`: a mask of components without an edge).
+              stop_failed: float | None = None, max_radius: float | None = None,
+              min_radius: float | None = None):
+    """The last round's result after up to `rounds` rounds of run_round(start, radius) -> r
+    (with r.chi, r.nfev, r.nit, r.history, r.success; r.rounds is set), each in a box of
+    half-width radius in scaled chi (scaled(chi) in [0, 1]; `periodic`: a mask of components
+    without an edge).
 
-    A new round starts from next_start(r) while the round ended on its box edge, or, with
-    limit_gain not None, on its iteration limit (maxiter) inside the box having gained
-    (gain(r, start) in the value's units) at least limit_gain. It stops when the round moved
-    less than 1e-9, gained less than min_gain, or (stop_failed) had at least that fraction of
-    failed evaluations. r.nfev, r.nit and r.history are replaced by the totals of all rounds.
+    A new round starts from next_start(r) while the round ended on its box edge, or stalled
+    (r.stopped == "stalled", maximise's stall rule), or, with limit_gain not None, on its
+    iteration limit (maxiter) inside the box having gained (gain(r, start) in the value's
+    units) at least limit_gain. It stops when the round moved less than 1e-9, gained less
+    than min_gain, or (stop_failed) had at least that fraction of failed evaluations.
+    The box adapts like a trust region when max_radius / min_radius allow: it doubles after
+    a round that ended on its edge (up to max_radius), and a round that stalled without
+    min_gain is tried again from its end in a box half as wide (down to min_radius) before
+    the run stops. r.nfev, r.nit and r.history are replaced by the totals of all rounds.
 
     Parameters
     ----------
     run_round : callable
-        run_round(start) -> r, one trust-box maximisation from start.
+        run_round(start, radius) -> r, one trust-box maximisation from start.
     start : object
         The first round's start (with .chi).
     scaled : callable
@@ -291,7 +324,7 @@ def recentred(run_round: Callable, start, *, scaled: Callable, periodic, radius:
     periodic : array (n,) of bool
         Components without an edge (phases).
     radius : float
-        The rounds' box half-width, in scaled chi.
+        The first round's box half-width, in scaled chi.
     rounds : int
         Most rounds.
     maxiter : int
@@ -306,31 +339,43 @@ def recentred(run_round: Callable, start, *, scaled: Callable, periodic, radius:
         Gain that continues after a round stopped by maxiter inside its box (None: never).
     stop_failed : float or None, optional
         Fraction of failed evaluations that stops (None: off).
+    max_radius, min_radius : float, optional
+        The box's widest and narrowest half-widths (None: radius, a fixed box).
 
     Returns
     -------
     object
-        The last round's r, with nfev, nit and history the totals over all rounds.
+        The last round's r, with nfev, nit and history the totals over all rounds, and
+        rounds the number of rounds run.
     """
-    cur = start
+    hi_r = radius if max_radius is None else max(radius, max_radius)
+    lo_r = radius if min_radius is None else min(radius, min_radius)
+    cur, rad = start, radius
     total_nfev, total_nit, hist = 0, 0, []
     r = None
-    for _ in range(rounds):
-        r = run_round(cur)
+    for k in range(rounds):
+        r = run_round(cur, rad)
         total_nfev += r.nfev
         total_nit += r.nit
         hist += r.history
         s_new, s_old = scaled(r.chi), scaled(cur.chi)
         moved = np.max(np.abs(s_new - s_old))
         inside = periodic | ((s_new > 1e-9) & (s_new < 1 - 1e-9))   # a phase has no edge
-        on_edge = np.any((np.abs(np.abs(s_new - s_old) - radius) < 1e-6) & inside)
+        on_edge = np.any((np.abs(np.abs(s_new - s_old) - rad) < 1e-6) & inside)
         g = gain(r, cur)
         cur = next_start(r)
         failed = (r.nfev - len(r.history)) / max(r.nfev, 1)
         out_of_iterations = limit_gain is not None and not r.success and r.nit >= maxiter \
             and g >= limit_gain
-        if not (on_edge or out_of_iterations) or moved < 1e-9 or g < min_gain or \
+        # a stalled round ended without converging: a fresh SLSQP from its best point
+        stalled = getattr(r, "stopped", None) == "stalled"
+        if stalled and g < min_gain and rad > lo_r:
+            rad = max(rad / 2, lo_r)      # its steps were too long for the family
+            continue
+        if not (on_edge or out_of_iterations or stalled) or moved < 1e-9 or g < min_gain or \
                 (stop_failed is not None and failed >= stop_failed):
             break
-    r.nfev, r.nit, r.history = total_nfev, total_nit, hist
+        if on_edge:
+            rad = min(2 * rad, hi_r)
+    r.nfev, r.nit, r.history, r.rounds = total_nfev, total_nit, hist, k + 1
     return r
