@@ -144,7 +144,7 @@ def spin_node(make_node, args=None, threads: int = 1) -> None:
         return
     orbit_opt_nodes.install_stop_handlers()   # again: a node started from another script
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    node = ex = None
     try:
         node = make_node()
         ex = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
@@ -162,6 +162,11 @@ def spin_node(make_node, args=None, threads: int = 1) -> None:
             close = getattr(node, "close", None)
             if close:
                 close()
+            if ex is not None:
+                # the executor's last wait may still hold the node's entities in use, and a
+                # node finalised before them can deadlock in the DDS layer (ros2/rclpy#456);
+                # shutdown drops that wait, so destroy_node destroys them before the node
+                ex.shutdown(timeout_sec=0)
             node.destroy_node()
         rclpy.try_shutdown()
     # reached only after a clean teardown (an exception propagates past this point)
