@@ -243,32 +243,34 @@ class _Round:
         self.nfev, self.nit, self.history, self.success = 4, 3, [(chi, value)] * 4, False
 
 
+def _rounds(run_round, chi0, *, radius, rounds, min_gain, **box):
+    """recentred on a toy in scaled chi (value = the round's .value), from value 0 at chi0."""
+    return family_nlp.recentred(run_round, _Round(chi0, 0.0, None), scaled=lambda c: c,
+                                periodic=np.zeros(len(chi0), bool), radius=radius,
+                                rounds=rounds, maxiter=15,
+                                gain=lambda r, cur: r.value - cur.value,
+                                next_start=lambda r: r, min_gain=min_gain, limit_gain=None,
+                                **box)
+
+
 def test_recentred_restarts_a_stalled_round_while_it_gains():
     """A stalled round inside its box starts a new round while it gained at least min_gain;
     the first stalled round that gains less ends the run."""
     gains = iter([0.5, 0.2, 1e-8, 0.3])
     starts = []
 
-    def run_round(cur, radius):
+    def run_round(cur, radius, stopped="stalled"):
         starts.append(cur.value)
-        return _Round(cur.chi + 0.001, cur.value + next(gains), "stalled")
+        return _Round(cur.chi + 0.001, cur.value + next(gains), stopped)
 
-    r = family_nlp.recentred(run_round, _Round([0.5, 0.5], 0.0, None), scaled=lambda c: c,
-                             periodic=np.zeros(2, bool), radius=0.01, rounds=10, maxiter=15,
-                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
-                             min_gain=1e-6, limit_gain=None)
+    r = _rounds(run_round, [0.5, 0.5], radius=0.01, rounds=10, min_gain=1e-6)
     assert len(starts) == 3 and r.value == pytest.approx(0.7 + 1e-8)
     assert r.nfev == 12
     # a round that converged inside its box (not stalled) ends the run at once
     starts.clear()
     gains = iter([0.5, 0.2])
-    r = family_nlp.recentred(lambda cur, rad: (starts.append(cur.value),
-                                          _Round(cur.chi + 0.001, cur.value + next(gains),
-                                                 None))[1],
-                             _Round([0.5, 0.5], 0.0, None), scaled=lambda c: c,
-                             periodic=np.zeros(2, bool), radius=0.01, rounds=10, maxiter=15,
-                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
-                             min_gain=1e-6, limit_gain=None)
+    r = _rounds(lambda cur, rad: run_round(cur, rad, stopped=None), [0.5, 0.5], radius=0.01,
+                rounds=10, min_gain=1e-6)
     assert len(starts) == 1
 
 
@@ -285,19 +287,13 @@ def test_recentred_box_grows_on_its_edge_and_shrinks_on_a_stall():
             return _Round([x], cur.value, "stalled")
         return _Round([x + radius], cur.value + radius, None)
 
-    r = family_nlp.recentred(run_round, _Round([0.0], 0.0, None), scaled=lambda c: c,
-                             periodic=np.zeros(1, bool), radius=0.001, rounds=100, maxiter=15,
-                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
-                             min_gain=1e-9, limit_gain=None, max_radius=0.008,
-                             min_radius=0.0005)
+    r = _rounds(run_round, [0.0], radius=0.001, rounds=100, min_gain=1e-9, max_radius=0.008,
+                min_radius=0.0005)
     assert radii[:4] == pytest.approx([0.001, 0.002, 0.004, 0.008])
     assert radii[4] == pytest.approx(0.004)          # the stall halved it
     assert r.chi[0] >= 0.1 and radii[-1] == pytest.approx(0.0005)
     assert r.rounds == len(radii)
     # fixed box (no max/min radius): every round at the first radius, a stall ends the run
     radii.clear()
-    r = family_nlp.recentred(run_round, _Round([0.0], 0.0, None), scaled=lambda c: c,
-                             periodic=np.zeros(1, bool), radius=0.001, rounds=200, maxiter=15,
-                             gain=lambda r, cur: r.value - cur.value, next_start=lambda r: r,
-                             min_gain=1e-9, limit_gain=None)
+    r = _rounds(run_round, [0.0], radius=0.001, rounds=200, min_gain=1e-9)
     assert set(radii) == {0.001} and r.chi[0] >= 0.1
