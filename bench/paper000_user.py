@@ -1,9 +1,10 @@
-"""Paper 000's dynamics on transfers that are not the paper's: six Earth-orbit transfers of our
-own (plane changes, an eccentric departure, 2000 N), each requested as a user would, through
-the real graph (`orbit-opt up`, 2 evaluators) with `orbit-opt request FILE --timeout 120`
-(method=auto, the built-in spacecraft unless stated), then verified independently: the
-returned chi re-propagated by scipy's DOP853 on Cartesian equations typed in
-tests/support/export_reference.py, its final orbit compared with the target.
+"""Paper 000's dynamics on transfers that are not the paper's: eight Earth-orbit transfers of
+our own (plane changes, an eccentric departure, 2000 N and 500 N, a late t_f window), each
+requested as a user would, through the real graph (`orbit-opt up`, 2 evaluators) with
+`orbit-opt request FILE --timeout 120` (method=auto, the built-in spacecraft unless stated),
+then verified independently: the returned chi re-propagated by scipy's DOP853 on Cartesian
+equations typed in tests/support/export_reference.py, its final orbit compared with the
+target.
 
   python bench/paper000_user.py [--timeout 120] [--only NAME]
 
@@ -57,6 +58,16 @@ TRANSFERS = {
     "small-plane-change": ({"a_km": 7000.0, "e": 0.001, "i_deg": 0.5, "raan_deg": 0.0},
                            {"a_km": 8000.0, "e": 0.0, "i_deg": 10.0, "raan_deg": 0.0},
                            [3000.0, 15000.0], 1000.0),
+    # a first window of [15000, 40000] s ended not_converged: the free-time optimum (x7f
+    # 0.71402) ends its last burn near 9200 s, below it (as leo-meo-45-late-window)
+    "500N-inclined": ({"a_km": 7000.0, "e": 0.001, "i_deg": 28.5, "raan_deg": 10.0},
+                      {"a_km": 9000.0, "e": 0.0, "i_deg": 35.0, "raan_deg": 10.0},
+                      [5000.0, 30000.0], 500.0),
+    # leo-meo-45 with a window above its free-time optimum (10 425 s): the optimum in the
+    # window sits on its bound, where H != 0, which the free-time extremal test cannot accept
+    "leo-meo-45-late-window": ({"a_km": 7000.0, "e": 0.001, "i_deg": 28.5, "raan_deg": 40.0},
+                               {"a_km": 12000.0, "e": 0.0, "i_deg": 45.0, "raan_deg": 40.0},
+                               [11000.0, 13000.0], 1000.0),
 }
 
 
@@ -89,10 +100,11 @@ def check(path, d) -> dict:
     r, v, _ = ref.state(0, np.array([d["tf_s"]]))
     a, e, i, raan = elements(r[0], v[0], p.mu_km3_s2)
     f = p.final_orbit
-    out = {"a_err_km": abs(a - f.a_km), "e_err": abs(e - f.e), "i_err_deg": abs(i - f.i_deg)}
+    out = {"a_err_km": float(abs(a - f.a_km)), "e_err": float(abs(e - f.e)),
+           "i_err_deg": float(abs(i - f.i_deg))}
     if f.i_deg > 1e-6:
-        out["raan_err_deg"] = abs((raan - f.raan_deg + 180.0) % 360.0 - 180.0)
-    out["ok"] = out["a_err_km"] < 1.0 and out["e_err"] < 1e-4 and out["i_err_deg"] < 1e-3
+        out["raan_err_deg"] = float(abs((raan - f.raan_deg + 180.0) % 360.0 - 180.0))
+    out["ok"] = bool(out["a_err_km"] < 1.0 and out["e_err"] < 1e-4 and out["i_err_deg"] < 1e-3)
     return out
 
 

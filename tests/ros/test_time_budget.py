@@ -47,6 +47,9 @@ def test_a_de_run_ends_at_its_budget_with_its_best_row(graph):
     for x, (lo, hi) in zip(res.parameters, p.bounds.values()):
         assert lo <= x <= hi
     assert 0.0 < res.j_mod < 1e6
+    # the row is re-evaluated: the point returned comes with its own t_f, x7f and residuals
+    assert res.tf_s == res.parameters[7] and 0.0 < res.x7f <= 1.0
+    assert len(res.residual_names) == len(res.residuals) > 0
 
 
 def test_a_multistep_run_ends_at_its_budget_with_a_point_in_the_box(graph):

@@ -8,6 +8,7 @@ import numpy as np
 from orbit_opt import registry
 from orbit_opt.constants import MU_EARTH_KM3_S2
 from orbit_opt.equinoctial import problem as P
+from orbit_opt.equinoctial.cost import TransferEvaluator
 from orbit_opt.equinoctial.units import DU_KM
 from orbit_opt.errors import ProblemError
 from orbit_opt.views import record as record_view
@@ -162,15 +163,17 @@ def evaluation_to_result(e, chi, residual_names, *, run_id="", problem="", statu
 
 def row_to_result(p, row, cost, **kw) -> M.TransferResult:
     """TransferResult of a DE row alone (a run stopped before any route): its chi in the
-    dynamics' parameter names and, for paper 000, its J_mod; kw as evaluation_to_result's."""
-    r = evaluation_to_result(None, row, [], **kw)
+    dynamics' parameter names and, for paper 000, the row re-evaluated at the refinement
+    tolerance (x7f, t_f, J_mod, residuals of the point returned); kw as
+    evaluation_to_result's."""
     dyn = registry.dynamics_of(p)
     if dyn in registry.ROUTES:
+        r = evaluation_to_result(None, row, [], **kw)
         r.parameter_names = list(registry.ROUTES[dyn].chi_names(p))
-    else:
-        r.j_mod = float(cost)
-        r.tf_s = float(row[P.PARAMETER_NAMES.index("tf_s")])
-    return r
+        return r
+    ev = TransferEvaluator(p, tol=p.refinement.integration_tolerance)
+    return evaluation_to_result(ev.evaluate(np.asarray(row, float)), row, ev.residual_names,
+                                **kw)
 
 
 def result_to_dict(r: M.TransferResult) -> dict:

@@ -51,7 +51,8 @@ def family_job(problem: Problem, z, on_progress) -> JobResult:
 
     pts, why = mintime.min_fuel_family(fam_problem, pt, on_point=on,
                                        max_points=problem.continuation.max_family_points)
-    values = {"points": float(len(pts)), "free_time": 0.0, "start_tf_s": pt.tf_s}
+    values = {"points": float(len(pts)), "free_time": 0.0, "start_tf_s": pt.tf_s,
+              "point_budget": float(why == "max points")}
     if "chi" in best:
         values.update(best_window_tf_s=best["tf_s"], best_window_x7f=best["x7f"],
                       best_window_H=best["H"])

@@ -10,8 +10,12 @@
    structured pseudo-arclength through folds and arc births and deaths until H -> 0, then the
    free-time structured solve there, re-checked by the event-based evaluator at tol 1e-13.
 3. The best verified free-time extremal inside the problem's t_f window is the result. With
-   none, the best fixed-time family point inside the window is returned as not_converged,
-   with the reason.
+   none, the best fixed-time family point inside the window of each family that stopped
+   before H -> 0 (at a change of its switching structure; not at its point budget) is
+   polished (job kind polish, the DE route's refiner, t_f free): on a user's Earth-orbit
+   transfers that reaches a verified free-time extremal in a few seconds
+   (bench/paper000_user.py). Still none: the best family point is returned as
+   not_converged, with the reason.
 
 Every random number is drawn here (one seed), every row and job depends on its input alone,
 so the result does not depend on how many evaluators share the work.
@@ -136,8 +140,20 @@ class ContinuationStrategy:
         if not pool:
             return Outcome("not_converged", self.name, evaluations=evaluations,
                            note="; ".join(notes))
-        best = max(pool, key=lambda r: r.evaluation.x7f)   # max: first of equals, by start
         ev = TransferEvaluator(p, tol=p.refinement.integration_tolerance)
+        # a family that used up continuation.max_family_points stopped by the user's budget,
+        # not at a structure change: its point is not polished (the budget also bounds that)
+        stopped = [r for r in pool if r.values.get("point_budget") != 1.0]
+        if not verified and stopped:
+            polished = self._polished(pipe, ev, stopped)
+            if polished:
+                best, e = max(polished, key=lambda q: q[1].x7f)
+                return Outcome("converged", self.name, best, e, sample(ev, best),
+                               evaluations=evaluations, residual_names=ev.residual_names,
+                               note=f"the families stopped before H = 0; the best family point "
+                                    f"polished to a free-time extremal (J_mod {e.j_mod:.1e}). "
+                                    + "; ".join(notes))
+        best = max(pool, key=lambda r: r.evaluation.x7f)   # max: first of equals, by start
         # re-evaluated here: the result never rests on an evaluator's word alone
         e = ev.evaluate(best.chi)
         if verified and not e.j_mod <= p.refinement.accept_j_mod:
@@ -148,7 +164,29 @@ class ContinuationStrategy:
         status = "converged" if verified else "not_converged"
         note = "; ".join(notes)
         if not verified:
-            note = ("no free-time extremal (H = 0) inside the t_f window on the families; "
-                    "best family point in the window returned (H != 0). " + note)
+            note = ("no free-time extremal (H = 0) inside the t_f window on the families"
+                    + ("" if not stopped else ", nor by polishing their best points")
+                    + "; best family point in the window returned (H != 0). " + note)
         return Outcome(status, self.name, best.chi, e, sample(ev, best.chi),
                        evaluations=evaluations, note=note, residual_names=ev.residual_names)
+
+    def _polished(self, pipe, ev, pool) -> list:
+        """(chi, Evaluation) of the family points polished (polish jobs) into verified
+        free-time extremals inside the t_f window, re-evaluated here."""
+        p = self.problem
+        pipe.state("refining")
+        try:
+            jobs = pipe.jobs("polish", [np.asarray(r.chi, float) for r in pool])
+        finally:
+            pipe.state("running")
+        if pipe.cancelled():
+            raise Cancelled()
+        out = []
+        for r in jobs:
+            if r is None or r.chi is None:
+                continue
+            chi = np.asarray(r.chi, float)
+            e = ev.evaluate(chi)
+            if e.j_mod <= p.refinement.accept_j_mod and p.lower[7] <= e.tf_s <= p.upper[7]:
+                out.append((chi, e))
+        return out
