@@ -63,12 +63,10 @@ TRANSFERS = {
     "500N-inclined": ({"a_km": 7000.0, "e": 0.001, "i_deg": 28.5, "raan_deg": 10.0},
                       {"a_km": 9000.0, "e": 0.0, "i_deg": 35.0, "raan_deg": 10.0},
                       [5000.0, 30000.0], 500.0),
-    # leo-meo-45 with a window above its free-time optimum (10 425 s): the optimum in the
-    # window sits on its bound, where H != 0, which the free-time extremal test cannot accept
-    "leo-meo-45-late-window": ({"a_km": 7000.0, "e": 0.001, "i_deg": 28.5, "raan_deg": 40.0},
-                               {"a_km": 12000.0, "e": 0.0, "i_deg": 45.0, "raan_deg": 40.0},
-                               [11000.0, 13000.0], 1000.0),
 }
+# leo-meo-45 with a window above its free-time optimum (10 425 s): the optimum in the window
+# sits on its bound, where H != 0, which the free-time extremal test cannot accept
+TRANSFERS["leo-meo-45-late-window"] = (*TRANSFERS["leo-meo-45"][:2], [11000.0, 13000.0], 1000.0)
 
 
 def problem_file(name, spec, folder) -> str:

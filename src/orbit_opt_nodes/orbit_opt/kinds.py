@@ -128,6 +128,9 @@ class Route:
     restarts : bool, optional
         Whether the DE may restart from another seed (up to search.restarts times) while no
         candidate's route converges.
+    periods : callable or None, optional
+        periods(problem) -> per chi component the period of a phase whose bounds span it
+        (chi and chi + period are one transfer), NaN elsewhere; None: no phase.
     """
     row_kind: str
     job_kind: str
@@ -140,6 +143,7 @@ class Route:
     # when no candidate's route converges, the DE starts again from another seed, up to
     # search.restarts times (False: never; the dynamics' search settings have no restarts)
     restarts: bool = False
+    periods: Callable | None = None   # problem -> period per chi component (NaN: none)
 
 
 class ProblemCache:

@@ -76,8 +76,9 @@ def _parse_like(old, text: str, key: str):
             return int(text)
         if isinstance(old, float):
             return float(text)
-        if isinstance(old, list) and old and isinstance(old[0], (list, dict)):
-            return json.loads(text)   # nested: give JSON, e.g. [[200, 500]]
+        if isinstance(old, list) and (old and isinstance(old[0], (list, dict)) or
+                                      text[1:].lstrip().startswith(("[", "{"))):
+            return json.loads(text)   # nested: give JSON, e.g. [[200, 500]] or [{"a": 1}]
         if isinstance(old, list):
             parts = [p for p in text.strip("[]").split(",") if p.strip()]
             if old and isinstance(old[0], bool):
@@ -103,6 +104,11 @@ class SearchSettings:
     seed: Annotated[Int, Field(ge=0, le=2**31 - 1, description="Seed of the DE's generator.")] = 1
     candidates: Annotated[Int, Field(ge=1, le=100, description=(
         "Distinct best rows that get the full route."))] = 2
+    guesses: Annotated[list[dict[str, Finite]], Field(max_length=100, description=(
+        "First guesses of chi, each a map of every chi name to its value (the route's "
+        "units, e.g. MJD2000, days, km): they replace the first rows of the DE's initial "
+        "population and take the first candidate places (when their energy-optimal "
+        "transfer converges), so their routes run whatever the DE finds."))] = Field(default=[])
 
 
 @dataclass(config=SECTION)
@@ -147,6 +153,39 @@ class DefinitionProblem:
         """
         s = self.search
         return s.population, s.population * (s.generations + 1)
+
+
+def check_guesses(search, names, lower, upper) -> None:
+    """search.guesses against chi: every name given, no other, each value within its bounds.
+
+    Parameters
+    ----------
+    search : SearchSettings
+        The settings whose guesses are checked.
+    names : list of str
+        chi's names (the route's chi_names).
+    lower, upper : array-like
+        chi's bounds, in names' order.
+
+    Raises
+    ------
+    FieldError
+        Naming search.guesses[k] or search.guesses[k].NAME.
+    """
+    if len(search.guesses) > search.population:
+        raise FieldError(f"search.guesses: {len(search.guesses)} guesses for a DE population "
+                         f"of {search.population} (search.population)", ("search", "guesses"))
+    for k, g in enumerate(search.guesses):
+        where = ("search", "guesses", k)
+        missing, extra = [n for n in names if n not in g], sorted(set(g) - set(names))
+        if missing or extra:
+            raise FieldError(f"search.guesses[{k}]: " + "; ".join(
+                ([f"missing {missing}"] if missing else []) +
+                ([f"unknown {extra}"] if extra else [])) + f" (chi names: {list(names)})", where)
+        for n, lo, hi in zip(names, lower, upper):
+            if not lo <= g[n] <= hi:
+                raise FieldError(f"search.guesses[{k}].{n}: {g[n]!r} is outside its bounds "
+                                 f"[{lo!r}, {hi!r}]", where + (n,))
 
 
 def definition_problem(cls, data, definition_of):

@@ -10,7 +10,8 @@ from pydantic import Field
 from pydantic.dataclasses import dataclass
 
 from orbit_opt.cr3bp.definition import from_definition, optional_definition_keys
-from orbit_opt.problem import DefinitionProblem, SearchSettings, apply_overrides, definition_problem
+from orbit_opt.problem import (DefinitionProblem, SearchSettings, apply_overrides, check_guesses,
+                               definition_problem)
 from orbit_opt.schema import SECTION, Finite, Int
 
 # ---- paper 001: Earth-Moon CR3BP transfers (section 5.5) in the pipeline ---------------------
@@ -104,4 +105,7 @@ def cr3bp_from_dict(data: dict) -> CR3BPProblem:
     FieldError
         For the first invalid field, named by its path.
     """
-    return definition_problem(CR3BPProblem, data, from_definition)
+    p = definition_problem(CR3BPProblem, data, from_definition)
+    tp = p.transfer
+    check_guesses(p.search, list(tp.chi_names), tp.lower(), tp.upper())
+    return p

@@ -274,4 +274,5 @@ ROW_KINDS = {"cr3bp_energy": RowKind(CR3BP, row_columns, lambda p, r: RowResult(
     energy_rows(p, r), np.zeros(len(r), int)))}
 JOB_KINDS = {"cr3bp_route": JobKind(CR3BP, job_columns, route_job)}
 ROUTE = Route("cr3bp_energy", "cr3bp_route", chi_bounds, chi_names, check_record, warm=WARM,
-              warm_rows=WARM_ROWS, costs=row_costs, restarts=True)
+              warm_rows=WARM_ROWS, costs=row_costs, restarts=True,
+              periods=lambda p: p.transfer.periods())

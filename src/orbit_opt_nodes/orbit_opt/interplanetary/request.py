@@ -9,8 +9,10 @@ from typing import Annotated, Literal
 from pydantic import Field
 from pydantic.dataclasses import dataclass
 
+from orbit_opt.interplanetary import multileg
 from orbit_opt.interplanetary.problem import InterplanetaryProblem
-from orbit_opt.problem import DefinitionProblem, SearchSettings, apply_overrides, definition_problem
+from orbit_opt.problem import (DefinitionProblem, SearchSettings, apply_overrides, check_guesses,
+                               definition_problem)
 from orbit_opt.schema import SECTION, FieldError, Int, Positive
 
 # ---- paper 001: two-body interplanetary problems in the pipeline ----------------------------
@@ -82,4 +84,8 @@ def two_body_from_dict(data: dict) -> TwoBodyProblem:
     FieldError
         For the first invalid field, named by its path.
     """
-    return definition_problem(TwoBodyProblem, data, _searchable)
+    p = definition_problem(TwoBodyProblem, data, _searchable)
+    ip = p.interplanetary
+    lo, hi = zip(*multileg.chi_bounds(ip))
+    check_guesses(p.search, multileg.chi_names(ip), lo, hi)
+    return p

@@ -95,6 +95,9 @@ class DifferentialEvolution:
         Seed of the one generator every random number comes from.
     initial_population : array (N, n), optional
         Start from these rows (clipped to the box) instead of a uniform sample.
+    initial_rows : array (k, n), optional
+        Rows (k <= N, clipped to the box) that replace the first k of the initial
+        population, the rest drawn as without them (first guesses).
     self_adaptive : bool, optional
         jDE: each individual carries its own F and CR (module docstring).
 
@@ -102,13 +105,13 @@ class DifferentialEvolution:
     ------
     ValueError
         For bounds of different shapes or with lower >= upper, population < 4, or an initial
-        population of the wrong shape.
+        population of the wrong shape, or more initial rows than N.
     """
 
     def __init__(self, lower, upper, *, population: int = 100, f: float = 0.8, cr: float = 0.7,
                  max_generations: int = 3000, tolerance: float = 1e-3,
                  stagnation_window: int = 300, seed: int = 1, initial_population=None,
-                 self_adaptive: bool = False):
+                 self_adaptive: bool = False, initial_rows=None):
         self.lower = np.asarray(lower, float)
         self.upper = np.asarray(upper, float)
         if self.lower.shape != self.upper.shape or not np.all(self.lower < self.upper):
@@ -129,6 +132,12 @@ class DifferentialEvolution:
                 raise ValueError(f"initial population must be {(self.N, self.n)}")
         else:
             pop = self.lower + self.rng.random((self.N, self.n)) * (self.upper - self.lower)
+        if initial_rows is not None and len(initial_rows):
+            rows = np.clip(np.asarray(initial_rows, float).reshape(-1, self.n), self.lower,
+                           self.upper)
+            if len(rows) > self.N:
+                raise ValueError(f"{len(rows)} initial rows for a population of {self.N}")
+            pop[:len(rows)] = rows
         self.population = pop
         self.self_adaptive = bool(self_adaptive)
         self.F_i = np.full(self.N, self.F)

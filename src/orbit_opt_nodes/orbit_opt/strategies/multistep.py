@@ -160,12 +160,15 @@ class MultiStepStrategy:
         evaluations, generations, notes, ok, n_cand = 0, 0, [], [], 0
         partial = []       # checked records of routes that stopped short of bang-bang
         names = rt.chi_names(self.problem)
+        guesses = np.array([[g[n] for n in names] for g in s.guesses], float)
+        period = None if rt.periods is None else np.asarray(rt.periods(self.problem), float)
         for k in range(restarts + 1):
             archive.clear()
             de = DifferentialEvolution(lo, hi, population=s.population, f=s.f, cr=s.cr,
                                        max_generations=s.generations, tolerance=-np.inf,
                                        stagnation_window=max(1, s.generations + 1),
-                                       seed=restart_seed(s.seed, k))
+                                       seed=restart_seed(s.seed, k),
+                                       initial_rows=guesses if k == 0 else None)
             for gen in de.iterate(batch):
                 gen_no["g"] = generations + gen.index + 1
                 pipe.generation(k, gen)
@@ -173,7 +176,9 @@ class MultiStepStrategy:
                     raise Cancelled()
             evaluations += de.evaluations
             generations += de.generation
-            cands = _spread(archive, gen.population, gen.costs, s.candidates, hi - lo)
+            chosen = _converged_guesses(guesses if k == 0 else (), _cost_of(archive), notes)
+            cands = _spread(archive, gen.population, gen.costs, s.candidates, hi - lo, chosen,
+                            period)
             if cands:
                 ok = self._routes(pipe, _cost_of(archive), cands, outputs, names, n_cand, notes,
                                   partial)
@@ -254,35 +259,63 @@ def _cost_of(archive) -> dict:
     return {_key(r): float(c) for rows, costs in archive for r, c in zip(rows, costs)}
 
 
-def _distinct(pop, costs, k, span, min_dist=0.05, chosen=(), norm=np.inf) -> list:
+def _gap(a, b, period):
+    """a - b, the periodic components (finite period) taken the short way round."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    if period is None:
+        return d
+    per = np.asarray(period, float)
+    on = np.isfinite(per)
+    d[on] = (d[on] + per[on] / 2) % per[on] - per[on] / 2
+    return d
+
+
+def _distinct(pop, costs, k, span, min_dist=0.05, chosen=(), norm=np.inf, period=None) -> list:
     """The k best converged rows at least min_dist (bound-normalised; norm: numpy's vector
-    norm order, default the largest component) apart and from the rows already `chosen`
-    (which are returned first)."""
+    norm order, default the largest component; phases with a finite `period` measured the
+    short way round) apart and from the rows already `chosen` (which are returned first)."""
     out = [np.asarray(q, float) for q in chosen]
     for i in np.argsort(costs, kind="stable"):
         if len(out) >= k:
             break
         if costs[i] >= FAILED_COST:
             break
-        if all(np.linalg.norm((pop[i] - q) / span, ord=norm) > min_dist for q in out):
+        if all(np.linalg.norm(_gap(pop[i], q, period) / span, ord=norm) > min_dist
+               for q in out):
             out.append(pop[i].copy())
     return out
 
 
-def _spread(archive, pop, costs, k, span) -> list:
-    """The route's candidates: the final population's best row, then the best rows of the
-    whole DE (every row evaluated) in other basins, at least BASIN_DIST apart; then, if the
-    archive holds no other basin, the population's next distinct rows (_distinct).
+def _converged_guesses(guesses, cost_of, notes) -> list:
+    """The first guesses (search.guesses, chi rows) whose energy-optimal row converged; a note
+    for each that did not."""
+    out = []
+    for j, g in enumerate(guesses):
+        if cost_of.get(_key(g), FAILED_COST) < FAILED_COST:
+            out.append(np.asarray(g, float))
+        else:
+            notes.append(f"search.guesses[{j}]: its energy-optimal transfer did not converge; "
+                         "not routed")
+    return out
+
+
+def _spread(archive, pop, costs, k, span, chosen=(), period=None) -> list:
+    """The route's candidates: the chosen rows (first guesses), the final population's best
+    row, then the best rows of the whole DE (every row evaluated) in other basins, at least
+    BASIN_DIST apart; then, if the archive holds no other basin, the population's next
+    distinct rows (_distinct); k in all.
 
     DE/best/1 pulls its population into one basin, and the cheap model may rank basins in
     another order than the fuel-optimal m_f: on an Earth-Venus rendezvous of a user's
     (bench/generality.py) the default DE's population sat at t0 9600-9652 while one of its
     rows at t0 9528, TOF 450 d, ranked 5 kg lower by the energy model, led to a fuel optimum
     3 kg higher (research/archive_basins.py)."""
-    first = _distinct(pop, costs, 1, span)
-    if not first or k == 1:
+    chosen = list(chosen)[:k]
+    first = _distinct(pop, costs, len(chosen) + 1, span, chosen=chosen, period=period)[:k]
+    if not first or len(first) == k:
         return first
     rows = np.vstack([r for r, _ in archive])
     cost = np.concatenate([c for _, c in archive])
-    spread = _distinct(rows, cost, k, span, min_dist=BASIN_DIST, chosen=first, norm=2)
-    return _distinct(pop, costs, k, span, chosen=spread)
+    spread = _distinct(rows, cost, k, span, min_dist=BASIN_DIST, chosen=first, norm=2,
+                       period=period)
+    return _distinct(pop, costs, k, span, chosen=spread, period=period)
