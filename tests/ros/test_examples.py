@@ -25,15 +25,16 @@ from orbit_opt_nodes import export_cmd
 EXAMPLES = os.path.join(rosutil.ROOT, "examples")
 CLI = os.path.join(rosutil.LIBEXEC, "orbit-opt")
 
-# Short settings per example where they are also quicker: the file's own DE (a smaller one
-# on the flyby chain picks a worse candidate whose route takes longer, measured), a short NLP
-# on the two whose default NLP takes minutes. What is tested is the path from the file to
-# a verified export, not the optimum (docs/results has those).
+# Short settings per example where they are also quicker: a small DE and one candidate on
+# the two-body examples (the flyby chain: 33 s instead of 133 s with its file's DE and a
+# 5-iteration NLP), a short NLP on the halo. What is tested is the path from the file to a
+# verified export, not the optimum (docs/results has those).
 SHORT = {
     "leo-plane-change.yaml": [],
     "earth-asteroid.yaml": ["search.population=8", "search.generations=2",
                             "search.candidates=1"],
-    "earth-flyby-chain.yaml": ["search.nlp_iterations=5"],
+    "earth-flyby-chain.yaml": ["search.population=8", "search.generations=2",
+                               "search.candidates=1", "search.nlp_iterations=5"],
     "halo-l2-to-l1.yaml": ["search.nlp_rounds=2"],
 }
 
