@@ -8,8 +8,9 @@
    / angles) in internal units; each row carries the energy costates of the nearest row
    already solved as a warm start (the ROUTES entry's `warm` columns), so a row still
    depends on its input alone. The paper used an external tool here; this needs no
-   hand-given guess.
+   hand-given guess, though one may be given (GTOC3 needs it: docs/results/paper001.md).
 2. `search.candidates` rows go to the evaluators as jobs (job kind of the dynamics): the
+   problem's first guesses (`search.guesses`, also rows of the DE's first population), the
    population's best, then the best rows of other basins among every row the DE evaluated
    (at least BASIN_DIST apart), then the population's next distinct rows (_spread):
    energy -> smoothing continuation (eq. 30) -> exact bang-bang with event-located switches
