@@ -57,9 +57,9 @@ def main():
     pb = catalogue.by_name("paper001-gtoc3")
     lo, hi = np.array(multileg.chi_bounds(pb), float).T
     u = qmc.Sobol(len(lo), scramble=True, seed=args.seed).random(args.n)
-    rows = [(f"sobol{k}", lo + x * (hi - lo)) for k, x in enumerate(u)]
-    dropped = sum(multileg.mission_days(pb, c) > pb.max_mission_days for _, c in rows)
-    rows = [r for r in rows if multileg.mission_days(pb, r[1]) <= pb.max_mission_days]
+    sample = [(f"sobol{k}", lo + x * (hi - lo)) for k, x in enumerate(u)]
+    rows = [r for r in sample if multileg.mission_days(pb, r[1]) <= pb.max_mission_days]
+    dropped = len(sample) - len(rows)
     for p in args.point:
         name, vals = p.split("=")
         rows.append((name, [float(v) for v in vals.split(",")]))

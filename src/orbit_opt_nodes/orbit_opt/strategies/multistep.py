@@ -177,12 +177,12 @@ class MultiStepStrategy:
                     raise Cancelled()
             evaluations += de.evaluations
             generations += de.generation
-            chosen = _converged_guesses(guesses if k == 0 else (), _cost_of(archive), notes)
+            cost_of = _cost_of(archive)
+            chosen = _converged_guesses(guesses if k == 0 else (), cost_of, notes)
             cands = _spread(archive, gen.population, gen.costs, s.candidates, hi - lo, chosen,
                             period)
             if cands:
-                ok = self._routes(pipe, _cost_of(archive), cands, outputs, names, n_cand, notes,
-                                  partial)
+                ok = self._routes(pipe, cost_of, cands, outputs, names, n_cand, notes, partial)
                 n_cand += len(cands)
             if ok or k == restarts:
                 break
