@@ -206,6 +206,21 @@ def test_flyby_chain_conditions(eae_paper):
     assert 1400.0 < sol.m_f_kg < 1500.0
 
 
+def test_the_energy_row_model_is_the_routes_first_stage(eae_paper, monkeypatch):
+    """The global stage's chain row (work.energy_rows) runs the energy stage alone: the same
+    m_f as the full route's energy stage, and NaN (not converged) where that fails."""
+    from orbit_opt import catalogue
+    from orbit_opt.interplanetary.work import energy_rows
+    pb, chi, sol = eae_paper
+    assert multileg.energy_m_f_at(pb, chi) == sol.energy_m_f_kg
+    out = energy_rows(catalogue.builtin("paper001-earth-apophis-earth"), [chi])
+    assert out[0, 0] == sol.energy_m_f_kg and out[0, 1] == 1.0
+    failed = type("Result", (), {"converged": False, "z": None})()
+    monkeypatch.setattr(multileg, "energy_chain", lambda *a, **k: (None, failed))
+    assert math.isnan(multileg.energy_m_f_at(pb, chi))
+    assert energy_rows(catalogue.builtin("paper001-earth-apophis-earth"), [chi])[0, 1] == 0.0
+
+
 def test_direction_check_retries_a_rotated_solve_that_fails(eae_paper, monkeypatch):
     """Every first solve of a shooter stopped after 4 evaluations (not converged; a host
     whose last bits send hybr astray): direction_check still finds the four roots (the

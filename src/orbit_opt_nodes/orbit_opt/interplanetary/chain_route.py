@@ -338,6 +338,47 @@ def _sample(ms: MultiShooter, z, n: int):
     return np.concatenate(ts), np.concatenate(us)
 
 
+def energy_chain(problem: ChainProblem, guesses: list | None = None, ftol: float = 1e-10,
+                 energy_z0=None, energy_init: str = "legwise",
+                 revolutions: int | None = None) -> tuple[MultiShooter, ChainResult]:
+    """Stage 1 alone: the energy-optimal chain (the global stage's row model needs no more).
+
+    Parameters
+    ----------
+    problem : ChainProblem
+        The chain at fixed epochs.
+    guesses : list, optional
+        Per-node {'r','v'} internal-unit state guesses (free points), as in solve_chain.
+    ftol : float, optional
+        Newton's tolerance.
+    energy_z0 : array, optional
+        Energy unknowns to start from (else the energy_init start).
+    energy_init : str, optional
+        "legwise" or "target_homotopy" (solve_chain).
+    revolutions : int, optional
+        Extra turns of the target homotopy's guesses.
+
+    Returns
+    -------
+    (MultiShooter, ChainResult)
+        The energy shooter and its solve (converged tells).
+    """
+    E = MultiShooter(problem, "energy", ftol=ftol)
+    if energy_z0 is not None:
+        return E, E.solve(np.asarray(energy_z0, float), max_nfev=200)
+    if energy_init == "target_homotopy":
+        e, _, _ = target_homotopy_energy(problem, revolutions, ftol)
+        return E, e
+    z0, _, _ = legwise_energy(problem, guesses or [None] * len(problem.nodes), ftol)
+    e = E.solve(z0, max_nfev=200)
+    if not e.converged:
+        # Newton homotopy from the leg-wise start (GTOC3: plain Newton drifts to the
+        # degenerate |v_inf| -> 0 at a gravity assist, where the turn constraint is
+        # singular, and stalls there)
+        e = E.solve_homotopy(z0)
+    return E, e
+
+
 def solve_chain(problem: ChainProblem, guesses: list | None = None,
                 opts: TwoBodyRouteOptions = TwoBodyRouteOptions(), energy_z0=None, fuel_z0=None,
                 p_start: float | None = None, on_stage=None, energy_init: str = "legwise",
@@ -360,20 +401,7 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
     energy_z = energy_mf = None
     if fuel_z0 is None:
         t = time.perf_counter()
-        E = MultiShooter(problem, "energy", ftol=opts.ftol)
-        if energy_z0 is not None:
-            e = E.solve(np.asarray(energy_z0, float), max_nfev=200)
-        elif energy_init == "target_homotopy":
-            e, _, _ = target_homotopy_energy(problem, revolutions, opts.ftol)
-        else:
-            z0, ok_legs, norms = legwise_energy(problem, guesses or [None] * len(problem.nodes),
-                                                opts.ftol)
-            e = E.solve(z0, max_nfev=200)
-            if not e.converged:
-                # Newton homotopy from the leg-wise start (GTOC3: plain Newton drifts to the
-                # degenerate |v_inf| -> 0 at a gravity assist, where the turn constraint is
-                # singular, and stalls there)
-                e = E.solve_homotopy(z0)
+        E, e = energy_chain(problem, guesses, opts.ftol, energy_z0, energy_init, revolutions)
         energy_z = e.z
         masses = energy_mass_chain(problem, e.z) if e.converged else None
         energy_mf = float(masses[-1] * problem.m0_kg) if masses is not None else np.nan

@@ -35,8 +35,17 @@ import numpy as np
 from orbit_opt.constants import DAY_S
 from orbit_opt.ephemeris import body_state
 from orbit_opt.interplanetary import segments
-from orbit_opt.interplanetary.chain_route import ChainSolution, solve_chain
-from orbit_opt.interplanetary.chain_shooting import ChainNode, ChainProblem, MultiShooter
+from orbit_opt.interplanetary.chain_route import (
+    ChainSolution,
+    energy_chain,
+    energy_mass_chain,
+    solve_chain,
+)
+from orbit_opt.interplanetary.chain_shooting import (
+    ChainNode,
+    ChainProblem,
+    MultiShooter,
+)
 from orbit_opt.interplanetary.guess import interpolate_states
 from orbit_opt.interplanetary.leg_route import TwoBodyRouteOptions
 from orbit_opt.interplanetary.problem import InterplanetaryProblem
@@ -228,11 +237,39 @@ def solve_at(pb: InterplanetaryProblem, chi, opts: TwoBodyRouteOptions = TwoBody
         The bang-bang solution if it converged, else the best smoothed one (converged tells).
     """
     cp = chain_problem(pb, chi)
+    energy_init, guesses = _energy_start(pb, cp, energy_init, revolutions)
+    return solve_chain(cp, guesses, opts, energy_init=energy_init, revolutions=revolutions, **kw)
+
+
+def _energy_start(pb: InterplanetaryProblem, cp: ChainProblem, energy_init, revolutions):
     if energy_init is None:
         only_fp = all(nd.type == "free_point" for nd in pb.nodes[1:-1]) and pb.n_legs > 1
         energy_init = "target_homotopy" if only_fp else "legwise"
     guesses = free_point_guesses(pb, cp, revolutions) if energy_init == "legwise" else None
-    return solve_chain(cp, guesses, opts, energy_init=energy_init, revolutions=revolutions, **kw)
+    return energy_init, guesses
+
+
+def energy_m_f_at(pb: InterplanetaryProblem, chi, ftol: float | None = None) -> float:
+    """The energy-optimal chain's final mass at chi [kg] (solve_at's first stage alone, the
+    global stage's row model); NaN where it does not converge.
+
+    Parameters
+    ----------
+    pb, chi
+        The chain and the point (module docstring).
+    ftol : float, optional
+        Newton's tolerance (default: the route's, TwoBodyRouteOptions().ftol).
+
+    Returns
+    -------
+    float
+        m_f [kg] by the rocket equation along the energy-optimal control, or NaN.
+    """
+    ftol = TwoBodyRouteOptions().ftol if ftol is None else ftol
+    cp = chain_problem(pb, chi)
+    energy_init, guesses = _energy_start(pb, cp, None, None)
+    _, e = energy_chain(cp, guesses, ftol, energy_init=energy_init)
+    return float(energy_mass_chain(cp, e.z)[-1] * cp.m0_kg) if e.converged else math.nan
 
 
 # --- gradient ----------------------------------------------------------------------------------
@@ -509,10 +546,11 @@ class ChainEvaluator:
         return segmented_chain(self.pb, chi, self.counts)
 
     def _warm(self, chi, z0):
+        # exact bang-bang from the last point's unknowns alone: a retry through the smoothed
+        # law at p_max rescued 0 of 73 failed steps on GTOC3 and 2 of 11 on Earth-Venus (whose
+        # NLP then ends at the same m_f without it), and cost 63 % of GTOC3's NLP time
         cp, index = self._chain(chi)
         s = solve_chain(cp, None, self.opts, fuel_z0=z0)
-        if not s.converged:
-            s = solve_chain(cp, None, self.opts, fuel_z0=z0, p_start=self.opts.p_max)
         return segments.merged(s, index) if s.converged and s.law == "bang_bang" else None
 
     def lift(self, chi, sol: ChainSolution) -> ChainSolution | None:

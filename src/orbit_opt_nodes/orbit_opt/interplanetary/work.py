@@ -8,7 +8,7 @@ import numpy as np
 from orbit_opt.constants import DAY_S
 from orbit_opt.interplanetary import free_epoch, multileg
 from orbit_opt.interplanetary import store as solution_io
-from orbit_opt.interplanetary.leg_route import TwoBodyRouteOptions, energy_mass, energy_solve
+from orbit_opt.interplanetary.leg_route import energy_mass, energy_solve
 from orbit_opt.interplanetary.leg_shooting import Shooter
 from orbit_opt.interplanetary.request import TWO_BODY
 from orbit_opt.kinds import JobKind, JobResult, Route, RowKind, RowResult
@@ -37,9 +37,8 @@ def energy_rows(problem, rows):
                 e = energy_solve(lp)
                 out.append([energy_mass(lp, e.z) if e.converged else math.nan, float(e.converged)])
             else:
-                s = multileg.solve_at(ip, chi, TwoBodyRouteOptions(p_max=2.0, bang_bang=False))
-                ok = s.energy_m_f_kg is not None and math.isfinite(s.energy_m_f_kg)
-                out.append([s.energy_m_f_kg if ok else math.nan, float(ok)])
+                m_f = multileg.energy_m_f_at(ip, chi)
+                out.append([m_f, float(math.isfinite(m_f))])
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             out.append([math.nan, 0.0])
     return np.array(out, float).reshape(len(rows), 2)
