@@ -210,11 +210,13 @@ def multileg_case(args) -> dict:
         return resume_case(args)
     pb = catalogue.by_name(args.case)
     paper = catalogue.PAPER_SOLUTIONS[pb.name]
-    chi = np.array(paper["chi"], float)
+    chi = np.array(paper["chi"] if args.chi is None else
+                   [float(x) for x in args.chi.split(",")], float)
     names = multileg.chi_names(pb)
     out = {"case": args.case, "chi_names": names, "paper_chi": chi.tolist(),
            "paper_m_f_kg": paper["m_f_kg"]}
-    print(f"{pb.name}: route at the paper's chi {dict(zip(names, chi.tolist()))}")
+    print(f"{pb.name}: route at the {'paper' if args.chi is None else 'given'} chi "
+          f"{dict(zip(names, chi.tolist()))}")
     stages = []
     t = time.perf_counter()
     sol = multileg.solve_at(pb, chi, on_stage=_stage_printer(stages))
@@ -279,11 +281,11 @@ def multileg_case(args) -> dict:
         rec = multileg.solution_record(pb, res.chi, s, extra={
             "gradient_kg_per_chi_unit": {n: float(x) for n, x in zip(names, res.gradient)},
             "active_bounds": res.active_bounds,
-            "at_paper_chi": {"chi": chi.tolist(), "m_f_kg": sol.m_f_kg,
-                             "energy_m_f_kg": sol.energy_m_f_kg},
+            ("at_paper_chi" if args.chi is None else "at_start_chi"): {
+                "chi": chi.tolist(), "m_f_kg": sol.m_f_kg, "energy_m_f_kg": sol.energy_m_f_kg},
             "note": "NLP (SLSQP, costate gradients, exact bang-bang on legs cut to <= 200 d "
-                    f"by free points) from the paper's chi: {res.message}; see gradient and "
-                    "active_bounds"})
+                    f"by free points) from {'the paper' if args.chi is None else 'a given'} "
+                    f"chi: {res.message}; see gradient and active_bounds"})
         out["saved"] = solution_io.save(rec)
         print("saved", out["saved"])
     return out
@@ -380,6 +382,8 @@ def main():
     ap.add_argument("--no-optimise", action="store_true")
     ap.add_argument("--no-fd", action="store_true", help="skip the finite-difference gradient")
     ap.add_argument("--n", type=int, default=5)
+    ap.add_argument("--chi", default=None,
+                    help="chains: comma-separated chi to start from instead of the paper's")
     args = ap.parse_args()
     cases = {"earth-mars": earth_mars_case, "ranking": ranking_case,
              "earth-mars-ms": earth_mars_ms_case}

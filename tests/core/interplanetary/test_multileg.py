@@ -169,6 +169,28 @@ def test_multiple_shooting_with_free_points_equals_single_shooting(energy_init):
     assert abs(g[1] - g[2]) < 1e-6 and abs(g[2] - g[3]) < 1e-6
 
 
+def test_the_exact_solve_after_smoothing_gets_the_longer_newton(monkeypatch):
+    """A route's one exact bang-bang solve from the smoothed walk's end runs up to
+    BANG_BANG_NFEV evaluations; a warm step along a family (fuel_z0) keeps the default."""
+    from orbit_opt.interplanetary import chain_route
+    _, pb, _, _, chi = _earth_mars_with_free_points()
+    seen = []
+    solve = MultiShooter.solve
+
+    def spy(self, z0, max_nfev=60, offset=None):
+        if self.law == "bang_bang":
+            seen.append(max_nfev)
+        return solve(self, z0, max_nfev, offset)
+
+    monkeypatch.setattr(MultiShooter, "solve", spy)
+    sol = multileg.solve_at(pb, chi)
+    assert sol.converged and seen == [chain_route.BANG_BANG_NFEV]
+    seen.clear()
+    cp = multileg.chain_problem(pb, chi)
+    warm = chain_route.solve_chain(cp, None, fuel_z0=sol.z)
+    assert warm.converged and seen == [60]
+
+
 # --- flyby: transversality and gradients ---------------------------------------------------------
 
 @pytest.fixture(scope="module")

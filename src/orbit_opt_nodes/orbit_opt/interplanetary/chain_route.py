@@ -43,6 +43,9 @@ from orbit_opt.interplanetary.leg_route import (
 from orbit_opt.shooting import smoothing
 
 
+BANG_BANG_NFEV = 300    # Newton evaluations of the exact solve after the smoothing walk
+
+
 @dataclass
 class ChainSolution:
     converged: bool
@@ -426,9 +429,13 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         sh = MultiShooter(problem, opts.smoothing, ftol=opts.ftol)
 
     step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples), sh.m_f, log)
+    # the exact solve from the smoothed walk's end gets a longer Newton: it runs once per
+    # route, and on GTOC3 rows it converged at 300 evaluations where 60 stopped at 8e-5; a
+    # warm step along a family (fuel_z0) keeps the short one, its failures are the NLP's cost
     z, p_done, bang = walk_then_bang_bang(
         step, on_step, z, p_done, p_targets, opts,
-        lambda: MultiShooter(problem, "bang_bang", ftol=opts.ftol))
+        lambda: MultiShooter(problem, "bang_bang", ftol=opts.ftol),
+        {"max_nfev": BANG_BANG_NFEV} if fuel_z0 is None else None)
     if bang is not None:
         bb, r, wall = bang
         ts, u = _sample(bb, r.z, opts.samples)

@@ -291,7 +291,7 @@ def start_stage(starts, sh, mass, p_first: float, opts: TwoBodyRouteOptions, log
 
 
 def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: TwoBodyRouteOptions,
-                        make_bang_bang):
+                        make_bang_bang, solve_kw: dict | None = None):
     """The smoothing walk (shooting.smoothing) from (z, p_done) through p_targets, then, with
     opts.bang_bang, the exact bang-bang solve from its end by make_bang_bang() (a leg's or a
     chain's shooter): (z, p_done, (bang-bang shooter, its result, wall s) or None).
@@ -310,6 +310,8 @@ def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: TwoBodyRouteO
         min_step_ratio and bang_bang.
     make_bang_bang : callable
         make_bang_bang() -> a bang-bang shooter with solve(z).
+    solve_kw : dict, optional
+        Keywords of that solve (e.g. a chain's max_nfev).
 
     Returns
     -------
@@ -329,7 +331,7 @@ def walk_then_bang_bang(step, on_step, z, p_done, p_targets, opts: TwoBodyRouteO
     def solve_bang_bang(zs):
         t = time.perf_counter()
         bb = make_bang_bang()
-        return bb, bb.solve(zs), time.perf_counter() - t
+        return bb, bb.solve(zs, **(solve_kw or {})), time.perf_counter() - t
 
     bang, z, p_done = smoothing.walk_to_bang_bang(
         step, z, p_done, p_targets, opts.min_step_ratio, solve_bang_bang, on_step,
