@@ -194,7 +194,7 @@ def resume_case(args) -> dict:
         new = multileg.solution_record(pb, res.chi, s, extra={
             "gradient_kg_per_chi_unit": grad,
             "active_bounds": res.active_bounds,
-            "at_paper_chi": rec["at_paper_chi"],
+            **{k: rec[k] for k in ("at_paper_chi", "at_start_chi") if k in rec},
             "note": "NLP (SLSQP, costate gradients, exact bang-bang on legs cut to <= 200 d "
                     f"by free points) resumed from the stored record ({rec['m_f_kg']:.4f} kg)"
                     f"{'' if free is None else ' over ' + ', '.join(free) + ' only'}: "
