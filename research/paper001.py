@@ -212,8 +212,11 @@ def multileg_case(args) -> dict:
     paper = catalogue.PAPER_SOLUTIONS[pb.name]
     chi = np.array(paper["chi"] if args.chi is None else
                    [float(x) for x in args.chi.split(",")], float)
+    if len(chi) != len(multileg.chi_names(pb)):
+        raise SystemExit(f"--chi: {len(chi)} values for {multileg.chi_names(pb)}")
     names = multileg.chi_names(pb)
-    out = {"case": args.case, "chi_names": names, "paper_chi": chi.tolist(),
+    out = {"case": args.case, "chi_names": names, "paper_chi": paper["chi"],
+           "start_chi": chi.tolist(),
            "paper_m_f_kg": paper["m_f_kg"]}
     print(f"{pb.name}: route at the {'paper' if args.chi is None else 'given'} chi "
           f"{dict(zip(names, chi.tolist()))}")
@@ -253,9 +256,10 @@ def multileg_case(args) -> dict:
             rec = multileg.solution_record(pb, chi, sol, extra={
                 "gradient_kg_per_chi_unit": {n: float(x) for n, x in zip(names, gm)},
                 "active_bounds": active,
-                "at_paper_chi": {"chi": chi.tolist(), "m_f_kg": sol.m_f_kg,
-                                 "energy_m_f_kg": sol.energy_m_f_kg},
-                "note": "the route at the paper's chi, not an NLP optimum (the NLP over chi "
+                ("at_paper_chi" if args.chi is None else "at_start_chi"): {
+                    "chi": chi.tolist(), "m_f_kg": sol.m_f_kg,
+                    "energy_m_f_kg": sol.energy_m_f_kg},
+                "note": "the route at the given chi, not an NLP optimum (the NLP over chi "
                         "lost the bang-bang family: see docs/results/paper001.md); gradient "
                         "from costates, central differences where they do not give it"})
             out["saved"] = solution_io.save(rec)
@@ -279,7 +283,9 @@ def multileg_case(args) -> dict:
           f"{res.evaluations} solves, {time.perf_counter() - t:.1f} s ({res.message})")
     if args.save:
         rec = multileg.solution_record(pb, res.chi, s, extra={
-            "gradient_kg_per_chi_unit": {n: float(x) for n, x in zip(names, res.gradient)},
+            # exactly 0.0 is the NLP's stand-in where the re-solves failed: not known
+            "gradient_kg_per_chi_unit": {n: (float(x) if x != 0.0 else None)
+                                         for n, x in zip(names, res.gradient)},
             "active_bounds": res.active_bounds,
             ("at_paper_chi" if args.chi is None else "at_start_chi"): {
                 "chi": chi.tolist(), "m_f_kg": sol.m_f_kg, "energy_m_f_kg": sol.energy_m_f_kg},
@@ -387,6 +393,8 @@ def main():
     args = ap.parse_args()
     cases = {"earth-mars": earth_mars_case, "ranking": ranking_case,
              "earth-mars-ms": earth_mars_ms_case}
+    if args.chi is not None and (args.case in cases or args.resume):
+        ap.error("--chi is for the chains' route and NLP from a given chi (not with --resume)")
     out = cases.get(args.case, multileg_case)(args)
     print(json.dumps(out, default=float))
 

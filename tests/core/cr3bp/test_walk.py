@@ -38,6 +38,10 @@ def test_jumped_compares_the_rate_per_unit_log_p():
     assert smoothing.jumped(hist, 0.2, 0.9872, 20.0)         # -0.0029 in 0.1: 29x the rate
     assert not smoothing.jumped(hist[:1], 0.2, 0.5, 20.0)    # no rate to compare yet
     assert not smoothing.jumped([], 0.2, 0.5, 20.0)
+    # a re-solve at the last accepted p, or two accepted steps at one p: no rate, no jump
+    # (these divided by zero once, ending a candidate's route)
+    assert not smoothing.jumped(hist, 0.1, 0.5, 20.0)
+    assert not smoothing.jumped([(0.1, 0.99), (0.1, 0.9901)], 0.2, 0.5, 20.0)
 
 
 @pytest.fixture(scope="module")

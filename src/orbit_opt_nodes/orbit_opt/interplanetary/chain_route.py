@@ -344,7 +344,8 @@ def _sample(ms: MultiShooter, z, n: int):
 def energy_chain(problem: ChainProblem, guesses: list | None = None, ftol: float = 1e-10,
                  energy_z0=None, energy_init: str = "legwise",
                  revolutions: int | None = None) -> tuple[MultiShooter, ChainResult]:
-    """Stage 1 alone: the energy-optimal chain (the global stage's row model needs no more).
+    """Stages 0-1 alone: the energy-optimal chain from its leg-wise start (the global stage's
+    row model needs no more).
 
     Parameters
     ----------
@@ -429,9 +430,10 @@ def solve_chain(problem: ChainProblem, guesses: list | None = None,
         sh = MultiShooter(problem, opts.smoothing, ftol=opts.ftol)
 
     step, on_step = logged_steps(sh, lambda z: _sample(sh, z, opts.samples), sh.m_f, log)
-    # the exact solve from the smoothed walk's end gets a longer Newton: it runs once per
-    # route, and on GTOC3 rows it converged at 300 evaluations where 60 stopped at 8e-5; a
-    # warm step along a family (fuel_z0) keeps the short one, its failures are the NLP's cost
+    # the exact solve from the smoothed walk's end gets a longer Newton (its LM fallback
+    # too, max_nfev // 2): it runs once per route (a cold NLP point is a route), and on a
+    # GTOC3 row it converged at 300 evaluations where 60 stopped at 8e-5; a warm step along
+    # a family (fuel_z0) keeps the short one, its failures are the NLP's cost
     z, p_done, bang = walk_then_bang_bang(
         step, on_step, z, p_done, p_targets, opts,
         lambda: MultiShooter(problem, "bang_bang", ftol=opts.ftol),

@@ -300,6 +300,10 @@ def jumped(history, log_p: float, value: float, factor: float, floor: float = 1e
     if len(history) < 2:
         return False
     (l0, v0), (l1, v1) = history[-2], history[-1]
+    if not (log_p > l1 > l0):
+        # a re-solve at an accepted p (or steps not ascending) has no rate: not a jump
+        # (a CR3BP walk once divided by zero here, ending its candidate's route)
+        return False
     return abs(value - v1) / (log_p - l1) > factor * abs(v1 - v0) / (l1 - l0) + floor
 
 
