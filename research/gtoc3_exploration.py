@@ -111,8 +111,8 @@ def around_study(args, pool) -> dict:
     for k, r in enumerate(args.radius):
         part = out[k * args.n:(k + 1) * args.n]
         m = [p["route_m_f_kg"] for p in part if p.get("route_m_f_kg")]
-        e = [p["energy_m_f_kg"] for p in part if p.get("energy_m_f_kg") == p.get("energy_m_f_kg")
-             and p.get("energy_m_f_kg") is not None]
+        e = [x for x in (p.get("energy_m_f_kg") for p in part)
+             if x is not None and np.isfinite(x)]
         summary.append({"radius": r, "points": len(part),
                         "over_limit": sum(p["law"] == "over the mission limit" for p in part),
                         "failed": sum(p["law"] == "failed" for p in part),

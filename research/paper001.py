@@ -210,15 +210,16 @@ def multileg_case(args) -> dict:
         return resume_case(args)
     pb = catalogue.by_name(args.case)
     paper = catalogue.PAPER_SOLUTIONS[pb.name]
-    chi = np.array(paper["chi"] if args.chi is None else
-                   [float(x) for x in args.chi.split(",")], float)
-    if len(chi) != len(multileg.chi_names(pb)):
-        raise SystemExit(f"--chi: {len(chi)} values for {multileg.chi_names(pb)}")
+    given = args.chi is not None
+    chi = np.array([float(x) for x in args.chi.split(",")] if given else paper["chi"], float)
     names = multileg.chi_names(pb)
+    if len(chi) != len(names):
+        raise SystemExit(f"--chi: {len(chi)} values for {names}")
+    start_key = "at_start_chi" if given else "at_paper_chi"   # the record's key for chi
     out = {"case": args.case, "chi_names": names, "paper_chi": paper["chi"],
            "start_chi": chi.tolist(),
            "paper_m_f_kg": paper["m_f_kg"]}
-    print(f"{pb.name}: route at the {'paper' if args.chi is None else 'given'} chi "
+    print(f"{pb.name}: route at the {'given' if given else 'paper'} chi "
           f"{dict(zip(names, chi.tolist()))}")
     stages = []
     t = time.perf_counter()
@@ -256,9 +257,8 @@ def multileg_case(args) -> dict:
             rec = multileg.solution_record(pb, chi, sol, extra={
                 "gradient_kg_per_chi_unit": {n: float(x) for n, x in zip(names, gm)},
                 "active_bounds": active,
-                ("at_paper_chi" if args.chi is None else "at_start_chi"): {
-                    "chi": chi.tolist(), "m_f_kg": sol.m_f_kg,
-                    "energy_m_f_kg": sol.energy_m_f_kg},
+                start_key: {"chi": chi.tolist(), "m_f_kg": sol.m_f_kg,
+                            "energy_m_f_kg": sol.energy_m_f_kg},
                 "note": "the route at the given chi, not an NLP optimum (the NLP over chi "
                         "lost the bang-bang family: see docs/results/paper001.md); gradient "
                         "from costates, central differences where they do not give it"})
@@ -287,10 +287,10 @@ def multileg_case(args) -> dict:
             "gradient_kg_per_chi_unit": {n: (float(x) if x != 0.0 else None)
                                          for n, x in zip(names, res.gradient)},
             "active_bounds": res.active_bounds,
-            ("at_paper_chi" if args.chi is None else "at_start_chi"): {
-                "chi": chi.tolist(), "m_f_kg": sol.m_f_kg, "energy_m_f_kg": sol.energy_m_f_kg},
+            start_key: {"chi": chi.tolist(), "m_f_kg": sol.m_f_kg,
+                        "energy_m_f_kg": sol.energy_m_f_kg},
             "note": "NLP (SLSQP, costate gradients, exact bang-bang on legs cut to <= 200 d "
-                    f"by free points) from {'the paper' if args.chi is None else 'a given'} "
+                    f"by free points) from {'a given' if given else 'the paper'} "
                     f"chi: {res.message}; see gradient and active_bounds"})
         out["saved"] = solution_io.save(rec)
         print("saved", out["saved"])
