@@ -19,11 +19,14 @@ velocities, not free initial ones. Every leg is one energy-optimal chain solve
 epochs each leg can reach from the bounds. A dynamic programme over the node epochs
 (stays and TOFs on the grid, the 10-year limit checked at the end) gives the best end
 states; each one's path becomes a chi (r_p on r_p,min) that the pipeline's row model
-(interplanetary.work.energy_rows: the whole chain's energy-optimal m_f) then judges. Table
-4's chi rounded to the grid is ranked among the end states.
+(interplanetary.work.energy_rows: the whole chain's energy-optimal m_f) then judges, and
+the pipeline's cold route (multileg.solve_at) flies the --route-top best of them at least
+0.1 (bound-normalised) apart. Table 4's chi rounded to the grid is ranked among the end
+states.
 
   python research/gtoc3_legwise.py [--h 20] [--vinf 0.75 --vinf 1.25 --vinf 2.0]
-                                   [--top 32] [--processes 2] [--cache FILE]
+                                   [--top 32] [--route-top 8] [--processes 2]
+                                   [--cache FILE]
 
 --cache: the leg costs are written there (JSON) and read back when it exists. Last line: one
 JSON object.
@@ -238,12 +241,33 @@ def _row(chi):
     return energy_rows(catalogue.builtin(NAME), [chi])[0].tolist()
 
 
+def _route(chi):
+    t = time.perf_counter()
+    s = multileg.solve_at(PB, np.asarray(chi, float))
+    return {"chi": list(chi), "route_m_f_kg": s.m_f_kg if s.converged else None,
+            "law": s.law if s.converged else "failed", "wall_s": time.perf_counter() - t}
+
+
+def _distinct(top, n, span):
+    """The n best rows of top by their chain energy, at least 0.1 (bound-normalised) apart."""
+    out = []
+    for t in sorted((t for t in top if t["chain_energy_m_f_kg"]),
+                    key=lambda t: -t["chain_energy_m_f_kg"]):
+        c = np.array(t["chi"])
+        if all(np.linalg.norm((c - np.array(o)) / span) > 0.1 for o in out):
+            out.append(t["chi"])
+        if len(out) == n:
+            break
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--h", type=float, default=20.0)
     ap.add_argument("--vinf", type=float, action="append")
     ap.add_argument("--top", type=int, default=32)
     ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--route-top", type=int, default=8)
     ap.add_argument("--cache")
     args = ap.parse_args()
     levels = args.vinf or [0.75, 1.25, 2.0]
@@ -299,6 +323,10 @@ def main():
                           "table4_rank": int((finite < t4_cost).sum()) + 1}
             if model == "free":
                 out[model]["ga_vinf_km_s_of_best_path"] = ga_speeds(paths[0][0])
+            routes = pool.map(_route, _distinct(top, args.route_top, hi - lo))
+            for r in routes:
+                print(json.dumps({"model": model, **r}), flush=True)
+            out[model]["routes"] = routes
             print(json.dumps({"model": model, **{k: v for k, v in out[model].items()
                                                  if k != "top"}}), flush=True)
     out["wall_s"] = time.perf_counter() - t
