@@ -26,7 +26,7 @@ states.
 
   python research/gtoc3_legwise.py [--h 20] [--vinf 0.75 --vinf 1.25 --vinf 2.0]
                                    [--top 32] [--route-top 8] [--processes 2]
-                                   [--cache FILE]
+                                   [--free-only] [--cache FILE]
 
 --cache: the leg costs are written there (JSON) and read back when it exists. Last line: one
 JSON object.
@@ -131,18 +131,25 @@ def _ga_legs():
             if "gravity_assist" in (PB.nodes[k].type, PB.nodes[k + 1].type)}
 
 
+def _on_grid(lo, hi, h):
+    """The multiples i h (i integer) within [lo, hi] [days]: epochs relative to t0's lower
+    bound, or stays."""
+    return [i * h for i in range(math.ceil(lo / h - 1e-9), math.floor(hi / h + 1e-9) + 1)]
+
+
 def grid_jobs(h, levels):
-    """Every leg's (k, t_dep, t_arr, vinf) on the grid: departures over the epochs leg k can
-    reach from the bounds, TOFs over its bounds; a leg at the gravity assist once per model
-    level (None: free)."""
-    lo, hi = PB.t0_bounds_mjd2000
+    """Every leg's (k, t_dep, t_arr, vinf) on the epoch grid (t0's lower bound + i h):
+    departures over the epochs leg k can reach from the bounds, arrivals at the grid epochs
+    its TOF bounds allow; a leg at the gravity assist once per model level (None: free)."""
+    base = PB.t0_bounds_mjd2000[0]
+    lo, hi = 0.0, PB.t0_bounds_mjd2000[1] - base
     st, ga, jobs = _stays(), _ga_legs(), []
     for k in range(PB.n_legs):
         tof_lo, tof_hi = PB.tof_bounds_days[k]
-        for td in np.arange(lo, hi + 1e-9, h):
-            for tof in np.arange(tof_lo, tof_hi + 1e-9, h):
+        for td in _on_grid(lo, hi, h):
+            for ta in _on_grid(td + tof_lo, td + tof_hi, h):
                 for v in (levels if k in ga else [None]):
-                    jobs.append((k, float(td), float(td + tof), v))
+                    jobs.append((k, float(base + td), float(base + ta), v))
         lo, hi = lo + tof_lo + st[k + 1][0], hi + tof_hi + st[k + 1][1]
     return jobs
 
@@ -166,7 +173,8 @@ class Programme:
         return round((t - self.base) / self.h)
 
     def _stay(self, F, k):
-        s0, s1 = (round(x / self.h) for x in _stays()[k])
+        lo, hi = _stays()[k]
+        s0, s1 = math.ceil(lo / self.h - 1e-9), math.floor(hi / self.h + 1e-9)
         G, S = np.full_like(F, np.inf), np.zeros(F.shape, int)
         for s in range(s0, s1 + 1):
             sh = np.full_like(F, np.inf)
@@ -268,16 +276,22 @@ def main():
     ap.add_argument("--top", type=int, default=32)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--route-top", type=int, default=8)
+    ap.add_argument("--free-only", action="store_true",
+                    help="the free model alone (no legs at a given |v_inf|)")
     ap.add_argument("--cache")
     args = ap.parse_args()
-    levels = args.vinf or [0.75, 1.25, 2.0]
+    levels = [] if args.free_only else (args.vinf or [0.75, 1.25, 2.0])
     lo, hi = (np.array(multileg.chi_bounds(PB), float).T)
     t = time.perf_counter()
     jobs = grid_jobs(args.h, [None] + levels)
     with mp.get_context("fork").Pool(args.processes) as pool:
         if args.cache and os.path.exists(args.cache):
             with open(args.cache) as f:
-                costs = json.load(f)["costs"]
+                cached = json.load(f)
+            if (cached["h"], cached["levels"]) != (args.h, levels):
+                raise SystemExit(f"{args.cache} holds --h {cached['h']}, levels "
+                                 f"{cached['levels']}: not this run's")
+            costs = cached["costs"]
             grid_s = None
         else:
             costs = [c if math.isfinite(c) else None
@@ -298,7 +312,7 @@ def main():
         out["table4_exact"] = {"free_model_m_f_kg": 2000.0 * math.exp(-free4),
                                "chain_energy_m_f_kg": _row(list(TABLE4))[0]}
         print(json.dumps(out["table4_exact"]), flush=True)
-        for model in ("free", "vinf"):
+        for model in ("free",) if args.free_only else ("free", "vinf"):
             F, back = dp.solve(model)
             finite = np.sort(F[np.isfinite(F)])
             ends = np.argsort(F, axis=None)[:args.top]
