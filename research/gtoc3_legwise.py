@@ -333,8 +333,11 @@ def main():
                           "best_programme_m_f_kg": top[0]["programme_m_f_kg"],
                           "top_rows_converged": len(conv),
                           "best_chain_energy_m_f_kg": max(conv, default=None),
-                          "table4_programme_m_f_kg": 2000.0 * math.exp(-t4_cost),
-                          "table4_rank": int((finite < t4_cost).sum()) + 1}
+                          # None: Table 4's rounded epochs leave a TOF or stay off the grid
+                          "table4_programme_m_f_kg": (2000.0 * math.exp(-t4_cost)
+                                                      if math.isfinite(t4_cost) else None),
+                          "table4_rank": (int((finite < t4_cost).sum()) + 1
+                                          if math.isfinite(t4_cost) else None)}
             if model == "free":
                 out[model]["ga_vinf_km_s_of_best_path"] = ga_speeds(paths[0][0])
             routes = pool.map(_route, _distinct(top, args.route_top, hi - lo))
