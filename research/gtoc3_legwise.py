@@ -20,9 +20,9 @@ epochs each leg can reach from the bounds. A dynamic programme over the node epo
 (stays and TOFs on the grid, the 10-year limit checked at the end) gives the best end
 states; each one's path becomes a chi (r_p on r_p,min) that the pipeline's row model
 (interplanetary.work.energy_rows: the whole chain's energy-optimal m_f) then judges, and
-the pipeline's cold route (multileg.solve_at) flies the --route-top best of them at least
-0.1 (bound-normalised) apart. Table 4's chi rounded to the grid is ranked among the end
-states.
+the pipeline's cold route (multileg.solve_at, through gtoc3_exploration._route) flies the
+--route-top best of them at least 0.1 (bound-normalised) apart. Table 4's chi rounded to
+the grid is ranked among the end states.
 
   python research/gtoc3_legwise.py [--h 20] [--vinf 0.75 --vinf 1.25 --vinf 2.0]
                                    [--top 32] [--route-top 8] [--processes 2]
@@ -41,6 +41,7 @@ import os
 import time
 
 import numpy as np
+from gtoc3_exploration import _route  # research/: the cold route of a chi, timed
 from orbit_opt import catalogue
 from orbit_opt.constants import DAY_S
 from orbit_opt.ephemeris import body_state
@@ -52,6 +53,7 @@ from orbit_opt.interplanetary.work import energy_rows
 NAME = "paper001-gtoc3"
 PB = cases.by_name(NAME)
 TABLE4 = np.array(cases.PAPER_SOLUTIONS[NAME]["chi"], float)
+M0 = PB.spacecraft.m0_kg
 
 
 def _state(body, t):
@@ -69,28 +71,30 @@ def _two_nodes(n0, n1):
                         sc.g0_m_s2, tol=PB.integration_tol)
 
 
+def leg_chain(k, td, ta, vinf):
+    """Leg k between epochs td and ta [MJD2000] as a two-node chain; vinf: the |v_inf| at a
+    gravity assist (None: free). A leg out of the assist is time-reversed: it starts at the
+    next body with the velocities negated and ends at the assist's body."""
+    dep, arr = PB.nodes[k], PB.nodes[k + 1]
+    vinf0 = dep.vinf_km_s if k == 0 else 0.0
+    if dep.type == "gravity_assist":
+        r0, v0 = _state(arr.body, ta)
+        r1, v1 = _state(dep.body, td)
+        return _two_nodes(ChainNode("departure", 0.0, r0, _neg(v0), vinf_km_s=0.0),
+                          ChainNode("flyby", (ta - td) * DAY_S, r1, _neg(v1), vinf_km_s=vinf))
+    r0, v0 = _state(dep.body, td)
+    r1, v1 = _state(arr.body, ta)
+    end = (ChainNode("flyby", (ta - td) * DAY_S, r1, v1, vinf_km_s=vinf)
+           if arr.type == "gravity_assist" else
+           ChainNode("rendezvous", (ta - td) * DAY_S, r1, v1))
+    return _two_nodes(ChainNode("departure", 0.0, r0, v0, vinf_km_s=vinf0), end)
+
+
 def leg_cost(job):
     """(k, t_dep, t_arr, vinf) -> -ln(m_f / m0) of leg k's energy-optimal solve (inf if it
     fails); vinf None: the free model at a gravity assist (ignored elsewhere)."""
-    k, td, ta, vinf = job
-    dep, arr = PB.nodes[k], PB.nodes[k + 1]
-    vinf0 = dep.vinf_km_s if k == 0 else 0.0
     try:
-        if arr.type == "gravity_assist":
-            r0, v0 = _state(dep.body, td)
-            r1, v1 = _state(arr.body, ta)
-            cp = _two_nodes(ChainNode("departure", 0.0, r0, v0, vinf_km_s=vinf0),
-                            ChainNode("flyby", (ta - td) * DAY_S, r1, v1, vinf_km_s=vinf))
-        elif dep.type == "gravity_assist":           # time-reversed, from the next body
-            r0, v0 = _state(arr.body, ta)
-            r1, v1 = _state(dep.body, td)
-            cp = _two_nodes(ChainNode("departure", 0.0, r0, _neg(v0), vinf_km_s=0.0),
-                            ChainNode("flyby", (ta - td) * DAY_S, r1, _neg(v1), vinf_km_s=vinf))
-        else:
-            r0, v0 = _state(dep.body, td)
-            r1, v1 = _state(arr.body, ta)
-            cp = _two_nodes(ChainNode("departure", 0.0, r0, v0, vinf_km_s=vinf0),
-                            ChainNode("rendezvous", (ta - td) * DAY_S, r1, v1))
+        cp = leg_chain(*job)
         _, e = energy_chain(cp, None, 1e-10)
         m = energy_mass_chain(cp, e.z)[-1] if e.converged else math.nan
         return -math.log(m) if m > 0 else math.inf
@@ -103,22 +107,11 @@ def ga_speeds(epochs):
     of node epochs (arrival, departure per node)."""
     out = []
     for k in sorted(_ga_legs()):
-        dep, arr = PB.nodes[k], PB.nodes[k + 1]
-        td, ta = epochs[k][1], epochs[k + 1][0]
-        rev = dep.type == "gravity_assist"
-        a, b, t_a, t_b = (arr.body, dep.body, ta, td) if rev else (dep.body, arr.body, td, ta)
-        r0, v0 = _state(a, t_a)
-        r1, v1 = _state(b, t_b)
-        sgn = -1.0 if rev else 1.0
-        vinf0 = dep.vinf_km_s if k == 0 else 0.0
-        cp = _two_nodes(ChainNode("departure", 0.0, r0, tuple(sgn * np.array(v0)),
-                                  vinf_km_s=vinf0),
-                        ChainNode("flyby", abs(t_b - t_a) * DAY_S, r1,
-                                  tuple(sgn * np.array(v1)), vinf_km_s=None))
+        cp = leg_chain(k, epochs[k][1], epochs[k + 1][0], None)
         E, e = energy_chain(cp, None, 1e-10)
         pr = E.propagate_leg(0, E.start_state(0, e.z))
         out.append(float(np.linalg.norm(np.array(pr.y[3:6]) * E.sc.vu_km_s
-                                        - sgn * np.array(v1))))
+                                        - np.array(cp.nodes[1].v_km_s))))
     return out
 
 
@@ -249,13 +242,6 @@ def _row(chi):
     return energy_rows(catalogue.builtin(NAME), [chi])[0].tolist()
 
 
-def _route(chi):
-    t = time.perf_counter()
-    s = multileg.solve_at(PB, np.asarray(chi, float))
-    return {"chi": list(chi), "route_m_f_kg": s.m_f_kg if s.converged else None,
-            "law": s.law if s.converged else "failed", "wall_s": time.perf_counter() - t}
-
-
 def _distinct(top, n, span):
     """The n best rows of top by their chain energy, at least 0.1 (bound-normalised) apart."""
     out = []
@@ -305,11 +291,10 @@ def main():
         dp = Programme(args.h, jobs, costs, levels)
         out = {"h": args.h, "vinf_levels": levels, "leg_solves": len(jobs),
                "failed_leg_solves": sum(c is None for c in costs), "grid_wall_s": grid_s}
-        t4 = [(round((a - dp.base) / args.h), round((b - dp.base) / args.h))
-              for a, b in multileg.node_epochs(PB, TABLE4)]
         ep4 = multileg.node_epochs(PB, TABLE4)
+        t4 = [(dp._i(a), dp._i(b)) for a, b in ep4]
         free4 = sum(leg_cost((k, ep4[k][1], ep4[k + 1][0], None)) for k in range(PB.n_legs))
-        out["table4_exact"] = {"free_model_m_f_kg": 2000.0 * math.exp(-free4),
+        out["table4_exact"] = {"free_model_m_f_kg": M0 * math.exp(-free4),
                                "chain_energy_m_f_kg": _row(list(TABLE4))[0]}
         print(json.dumps(out["table4_exact"]), flush=True)
         for model in ("free",) if args.free_only else ("free", "vinf"):
@@ -321,7 +306,7 @@ def main():
             rows = pool.map(_row, chis)
             top = []
             for o, (p, lev), chi, r in zip(ends, paths, chis, rows):
-                top.append({"programme_m_f_kg": 2000.0 * math.exp(-F.flat[o]), "vinf": lev,
+                top.append({"programme_m_f_kg": M0 * math.exp(-F.flat[o]), "vinf": lev,
                             "chi": chi, "chain_energy_m_f_kg": r[0] if r[1] > 0 else None,
                             "distance_to_table4": float(np.linalg.norm((np.array(chi) - TABLE4)
                                                                        / (hi - lo)))})
@@ -334,7 +319,7 @@ def main():
                           "top_rows_converged": len(conv),
                           "best_chain_energy_m_f_kg": max(conv, default=None),
                           # None: Table 4's rounded epochs leave a TOF or stay off the grid
-                          "table4_programme_m_f_kg": (2000.0 * math.exp(-t4_cost)
+                          "table4_programme_m_f_kg": (M0 * math.exp(-t4_cost)
                                                       if math.isfinite(t4_cost) else None),
                           "table4_rank": (int((finite < t4_cost).sum()) + 1
                                           if math.isfinite(t4_cost) else None)}
